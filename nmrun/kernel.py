@@ -1,0 +1,416 @@
+"""The time-stepping kernel: steps the pathway modules in order, per unit, per batch item.
+
+Arrays (B = batch, N = units):
+
+* ``P[B, NP]``   scalar parameters (index names ``P_*``),
+* ``G[B, NG]``   shared muscle geometry (see :func:`nmrun.muscle.geometry`),
+* ``U[B, NU, N]`` per-unit constants (``U_*``),
+* ``X[B, NX, N]`` per-unit state (``X_*``), ``Z[B, NZ]`` per-item state (``Z_*``),
+* ``TS[B, n_samples, NS]`` whole-muscle series (``S_*``), ``UO[B, n_samples, NUO, N]``
+  per-unit series (empty unless units are saved), ``SEG[B, n_contractions, NSEG]``
+  per-contraction results computed at full time resolution.
+
+One step (dt) per unit: firing rate -> pulse counter -> exact activation step ->
+H2PO4 activation limit -> linearly-implicit CE step -> SEE force -> glycolysis,
+Pi, protons, pH; then tendon force -> moment arm -> torque; the controller uses
+the previous step's torque. The kernel is resumable: it advances steps
+``[k0, k1)`` and leaves the state in ``X``/``Z``.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from nmrun._jit import jit
+from nmrun.activation import activation_step, advance_counter, pulse_on
+from nmrun.controller import excitation_update
+from nmrun.fatigue import activation_limit, limited_activation
+from nmrun.joint import joint_torque_Nm, moment_arm_m
+from nmrun.metabolism import (
+    buffer_capacity_mM_per_pH,
+    glycolysis_rate_mM_per_s,
+    h2po4_mM,
+    metabolic_drive,
+    net_proton_rate_mM_per_s,
+    pi_contraction_rate,
+    pi_recovery_rate,
+    pi_rise_slope_mM_per_s,
+    proton_coefficient,
+    proton_efflux_mM_per_s,
+)
+from nmrun.motor_pool import firing_rate_Hz
+from nmrun.muscle import G_Q_MIN, ce_step, unit_tendon_force_N
+from nmrun.protocol import (
+    MODE_EXCITATION,
+    MODE_REST,
+    MODE_STIMULATE,
+    MODE_TARGET_FRACTION,
+)
+
+# ---- scalar parameters P[b, :] ----
+(
+    P_GAIN_UP,
+    P_GAIN_DOWN,
+    P_EXP_DOWN,
+    P_TMAX_EST,
+    P_EMAX,
+    P_FR_GAIN,
+    P_MFR,
+    P_CA_ON_STEPS,
+    P_FMAX_TOTAL,
+    P_LMA0,
+    P_LMA_GAIN,
+    P_FAT_ON,
+    P_FAT_INT,
+    P_FAT_SLOPE,
+    P_PI_REST,
+    P_PI_TOTAL,
+    P_PH_REST,
+    P_PK,
+    P_DRV_C0,
+    P_DRV_C1,
+    P_DRV_C2,
+    P_DRV_EA,
+    P_DRV_ER,
+    P_DRV_DEP,
+    P_RISE_FORM,
+    P_RISE_P1,
+    P_RISE_P2,
+    P_RISE_P3,
+    P_PCR_K,
+    P_CLOCK_CUMULATIVE,
+    P_RA_C0,
+    P_RA_C1,
+    P_RA_C2,
+    P_RA_EA,
+    P_RA_ER,
+    P_RK_C0,
+    P_RK_C1,
+    P_RK_C2,
+    P_RK_EA,
+    P_RK_ER,
+    P_GLY_DECAY_ON,
+    P_GLY_DECAY_OFF,
+    P_KM,
+    P_ATP_PER_H,
+    P_THETA,
+    P_THETA_PK,
+    P_THETA_DEP,
+    P_MOX,
+    P_MOX_PK,
+    P_MOX_DEP,
+    P_EFFLUX,
+    P_BETA_INH,
+    P_BETA_PI,
+) = range(53)
+NP = 53
+
+# ---- per-unit constants U[b, :, m] ----
+U_RT, U_PFR, U_FMAX, U_AREL, U_BREL, U_KSEE, U_ACT_ON, U_ACT_OFF, U_L0, U_WEIGHT = range(10)
+NU = 10
+
+# ---- per-unit state X[b, :, m] ----
+X_ACT, X_LCE, X_COUNTER, X_RECRUITED, X_GACT, X_PI, X_PH, X_REC_AMP, X_REC_RATE, X_FR = range(10)
+NX = 10
+
+# ---- per-item state Z[b, :] ----
+Z_S, Z_TORQUE, Z_CT, Z_RT, Z_CONTRACTION, Z_FAULT_STEP, Z_FAULT_UNIT, Z_FAULT_VAR = range(8)
+NZ = 8
+
+# ---- whole-muscle series TS[b, j, :] ----
+SERIES = (
+    ("torque_Nm", "N m", "joint torque T = F_t Lma"),
+    ("target_torque_Nm", "N m", "target torque (NaN outside closed-loop steps)"),
+    ("excitation", "1", "excitation S in [0, 1]"),
+    ("tendon_force_N", "N", "tendon force F_t = sum of unit SEE forces"),
+    ("moment_arm_m", "m", "ankle moment arm Lma"),
+    ("pi_mM", "mM", "inorganic phosphate, fmax-weighted mean over units"),
+    ("pcr_mM", "mM", "phosphocreatine, fmax-weighted mean"),
+    ("ph", "1", "intracellular pH, fmax-weighted mean"),
+    ("h2po4_mM", "mM", "diprotonated phosphate, fmax-weighted mean"),
+    ("glycolysis_mM_per_s", "mM ATP/s", "glycolytic ATP rate L, fmax-weighted mean"),
+    ("activation", "1", "activation act, fmax-weighted mean"),
+    ("activation_limit", "1", "H2PO4 activation limit ActLim, fmax-weighted mean"),
+    ("recruited_units", "1", "number of recruited (firing) units"),
+)
+(
+    S_TORQUE,
+    S_TARGET,
+    S_EXC,
+    S_FT,
+    S_LMA,
+    S_PI,
+    S_PCR,
+    S_PH,
+    S_H2PO4,
+    S_GLY,
+    S_ACT,
+    S_LIM,
+    S_NREC,
+) = range(len(SERIES))
+NS = len(SERIES)
+
+UNIT_SERIES = (
+    ("activation", "1", "activation act"),
+    ("firing_rate_Hz", "Hz", "firing (or stimulation) rate"),
+    ("force_N", "N", "SEE force"),
+    ("pi_mM", "mM", "inorganic phosphate"),
+    ("ph", "1", "intracellular pH"),
+)
+UO_ACT, UO_FR, UO_FORCE, UO_PI, UO_PH = range(len(UNIT_SERIES))
+NUO = len(UNIT_SERIES)
+
+# ---- per-contraction results SEG[b, c, :] ----
+SEG_FIELDS = (
+    ("peak_torque_Nm", "N m"),
+    ("tti_Nms", "N m s"),
+    ("end_pi_mM", "mM"),
+    ("end_pcr_mM", "mM"),
+    ("end_ph", "1"),
+    ("end_h2po4_mM", "mM"),
+    ("time_of_peak_s", "s"),
+)
+SEG_PEAK, SEG_TTI, SEG_PI, SEG_PCR, SEG_PH, SEG_H2PO4, SEG_TPEAK = range(len(SEG_FIELDS))
+NSEG = len(SEG_FIELDS)
+
+FAULT_VARS = ("activation", "lce_m", "pi_mM", "ph", "torque_Nm")
+
+
+@jit
+def _write_sample(b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_units):
+    n = X.shape[2]
+    pi_w = 0.0
+    ph_w = 0.0
+    h2_w = 0.0
+    gly_w = 0.0
+    act_w = 0.0
+    lim_w = 0.0
+    nrec = 0.0
+    for m in range(n):
+        w = U[b, U_WEIGHT, m]
+        pi = X[b, X_PI, m]
+        ph = X[b, X_PH, m]
+        h2 = h2po4_mM(pi, ph, P[b, P_PK])
+        pi_w += w * pi
+        ph_w += w * ph
+        h2_w += w * h2
+        act_w += w * X[b, X_ACT, m]
+        lim_w += w * activation_limit(h2, P[b, P_FAT_INT], P[b, P_FAT_SLOPE], P[b, P_FAT_ON])
+        gly_w += w * glycolysis_rate_mM_per_s(
+            X[b, X_GACT, m], U[b, U_L0, m], pi, P[b, P_PI_REST], P[b, P_KM]
+        )
+        nrec += X[b, X_RECRUITED, m]
+        if save_units and need_units:
+            uo[b, j, UO_ACT, m] = X[b, X_ACT, m]
+            uo[b, j, UO_FR, m] = X[b, X_FR, m]
+            uo[b, j, UO_PI, m] = pi
+            uo[b, j, UO_PH, m] = ph
+    torque = Z[b, Z_TORQUE]
+    if need_units:
+        ts[b, j, S_TORQUE] = torque
+        ts[b, j, S_TARGET] = target
+        ts[b, j, S_EXC] = s
+        ts[b, j, S_FT] = ft
+        ts[b, j, S_LMA] = moment_arm_m(ft, P[b, P_LMA0], P[b, P_LMA_GAIN], P[b, P_FMAX_TOTAL])
+        ts[b, j, S_PI] = pi_w
+        ts[b, j, S_PCR] = P[b, P_PI_TOTAL] - pi_w
+        ts[b, j, S_PH] = ph_w
+        ts[b, j, S_H2PO4] = h2_w
+        ts[b, j, S_GLY] = gly_w
+        ts[b, j, S_ACT] = act_w
+        ts[b, j, S_LIM] = lim_w
+        ts[b, j, S_NREC] = nrec
+    return pi_w, ph_w, h2_w
+
+
+@jit
+def _fault(b, Z, k, m, var):
+    Z[b, Z_FAULT_STEP] = k
+    Z[b, Z_FAULT_UNIT] = m
+    Z[b, Z_FAULT_VAR] = var
+
+
+@jit
+def advance_one(
+    b, k0, k1, dt, mode_g, value_g, contr_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
+):
+    """Advance batch item ``b`` over steps [k0, k1). Returns False on a numerical fault."""
+    n = X.shape[2]
+    g = G[b]
+    p = P[b]
+    n_steps = mode_g.shape[0]
+    for k in range(k0, k1):
+        mode = mode_g[k]
+        val = value_g[k]
+        c = contr_g[k]
+        prev_c = Z[b, Z_CONTRACTION]
+        if c >= 0 and prev_c < 0 and p[P_CLOCK_CUMULATIVE] == 0.0:
+            Z[b, Z_CT] = 0.0
+        if c < 0 and prev_c >= 0:
+            Z[b, Z_RT] = 0.0
+            for m in range(n):
+                pip = X[b, X_PI, m]
+                amp = p[P_RA_C0] + p[P_RA_C1] * pip + p[P_RA_C2] * pip * pip
+                amp += p[P_RA_EA] * np.exp(p[P_RA_ER] * pip)
+                rate = p[P_RK_C0] + p[P_RK_C1] * pip + p[P_RK_C2] * pip * pip
+                rate += p[P_RK_EA] * np.exp(p[P_RK_ER] * pip)
+                X[b, X_REC_AMP, m] = max(amp, 0.0)
+                X[b, X_REC_RATE, m] = max(rate, 0.0)
+        Z[b, Z_CONTRACTION] = c
+        contracting = c >= 0
+
+        s = Z[b, Z_S]
+        target = np.nan
+        if mode == MODE_REST or mode == MODE_STIMULATE:
+            s = 0.0
+        elif mode == MODE_EXCITATION:
+            s = val
+        else:
+            target = val * p[P_TMAX_EST] if mode == MODE_TARGET_FRACTION else val
+            s = excitation_update(
+                s,
+                Z[b, Z_TORQUE],
+                target,
+                p[P_TMAX_EST],
+                p[P_GAIN_UP],
+                p[P_GAIN_DOWN],
+                p[P_EXP_DOWN],
+                dt,
+            )
+        drive_e = s * p[P_EMAX]
+        ct = Z[b, Z_CT]
+        rt = Z[b, Z_RT]
+        slope = pi_rise_slope_mM_per_s(ct, p[P_RISE_FORM], p[P_RISE_P1], p[P_RISE_P2], p[P_RISE_P3])
+        pi_rest = p[P_PI_REST]
+        pi_total = p[P_PI_TOTAL]
+        ft = 0.0
+        for m in range(n):
+            # Step 2: firing rate
+            if mode == MODE_STIMULATE:
+                fr = val
+            else:
+                fr = firing_rate_Hz(drive_e, U[b, U_RT, m], U[b, U_PFR, m], p[P_FR_GAIN], p[P_MFR])
+            # Step 3: pulses and activation
+            if fr > 0.0:
+                if X[b, X_RECRUITED, m] == 0.0:
+                    X[b, X_COUNTER, m] = 0.0
+                    X[b, X_RECRUITED, m] = 1.0
+                stim = pulse_on(X[b, X_COUNTER, m], p[P_CA_ON_STEPS])
+                X[b, X_COUNTER, m] = advance_counter(X[b, X_COUNTER, m], fr, dt)
+            else:
+                X[b, X_RECRUITED, m] = 0.0
+                X[b, X_COUNTER, m] = 0.0
+                stim = 0.0
+            X[b, X_FR, m] = fr
+            act = activation_step(X[b, X_ACT, m], stim, U[b, U_ACT_ON, m], U[b, U_ACT_OFF, m])
+            X[b, X_ACT, m] = act
+            # Fatigue: H2PO4 limits activation
+            pi = X[b, X_PI, m]
+            ph = X[b, X_PH, m]
+            h2 = h2po4_mM(pi, ph, p[P_PK])
+            lim = activation_limit(h2, p[P_FAT_INT], p[P_FAT_SLOPE], p[P_FAT_ON])
+            q = limited_activation(act, lim, g[G_Q_MIN])
+            # Step 4: CE length, SEE force
+            fmax = U[b, U_FMAX, m]
+            ksee = U[b, U_KSEE, m]
+            lce = ce_step(X[b, X_LCE, m], q, dt, fmax, U[b, U_AREL, m], U[b, U_BREL, m], ksee, g)
+            X[b, X_LCE, m] = lce
+            fsee = unit_tendon_force_N(lce, ksee, g)
+            ft += fsee
+            if save_units:
+                j_next = (k + 1) // stride
+                if (k + 1) % stride == 0:
+                    uo[b, j_next, UO_FORCE, m] = fsee
+            # Step 4a: glycolysis, Pi, protons, pH
+            gact = activation_step(X[b, X_GACT, m], stim, p[P_GLY_DECAY_ON], p[P_GLY_DECAY_OFF])
+            X[b, X_GACT, m] = gact
+            gly = glycolysis_rate_mM_per_s(gact, U[b, U_L0, m], pi, pi_rest, p[P_KM])
+            if contracting:
+                drive = metabolic_drive(
+                    q, p[P_DRV_C0], p[P_DRV_C1], p[P_DRV_C2], p[P_DRV_EA], p[P_DRV_ER], p[P_DRV_DEP]
+                )
+                dpi = pi_contraction_rate(slope, drive, pi, pi_rest, pi_total, p[P_PCR_K])
+                oxid = 0.0
+            else:
+                if pi > pi_rest:
+                    dpi = pi_recovery_rate(rt, X[b, X_REC_AMP, m], X[b, X_REC_RATE, m])
+                    if pi + dpi * dt < pi_rest:
+                        dpi = (pi_rest - pi) / dt
+                else:
+                    dpi = 0.0
+                oxid = max(0.0, -dpi - gly)
+            theta = proton_coefficient(ph, p[P_THETA], p[P_THETA_PK], p[P_PH_REST], p[P_THETA_DEP])
+            mox = proton_coefficient(ph, p[P_MOX], p[P_MOX_PK], p[P_PH_REST], p[P_MOX_DEP])
+            eff = proton_efflux_mM_per_s(ph, p[P_PH_REST], p[P_EFFLUX])
+            net = net_proton_rate_mM_per_s(gly, dpi, oxid, theta, mox, eff, p[P_ATP_PER_H])
+            beta = buffer_capacity_mM_per_pH(pi, ph, p[P_BETA_INH], p[P_BETA_PI], p[P_PK])
+            ph_new = ph - net / beta * dt
+            pi_new = min(max(pi + dpi * dt, pi_rest), pi_total)
+            X[b, X_PI, m] = pi_new
+            X[b, X_PH, m] = ph_new
+            if not (np.isfinite(lce) and lce > 0.0):
+                _fault(b, Z, k, m, 1)
+                return False
+            if not (np.isfinite(ph_new) and 4.0 < ph_new < 9.0):
+                _fault(b, Z, k, m, 3)
+                return False
+        torque = joint_torque_Nm(ft, p[P_LMA0], p[P_LMA_GAIN], p[P_FMAX_TOTAL])
+        Z[b, Z_TORQUE] = torque
+        Z[b, Z_S] = s
+        if contracting:
+            Z[b, Z_CT] = ct + dt
+        else:
+            Z[b, Z_RT] = rt + dt
+        sample_now = (k + 1) % stride == 0
+        seg_end = contracting and (k + 1 == n_steps or contr_g[k + 1] != c)
+        if contracting:
+            if torque > seg[b, c, SEG_PEAK]:
+                seg[b, c, SEG_PEAK] = torque
+                seg[b, c, SEG_TPEAK] = (k + 1) * dt
+            seg[b, c, SEG_TTI] += torque * dt
+        if sample_now or seg_end:
+            j = (k + 1) // stride
+            pi_w, ph_w, h2_w = _write_sample(
+                b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, sample_now
+            )
+            if seg_end:
+                seg[b, c, SEG_PI] = pi_w
+                seg[b, c, SEG_PCR] = pi_total - pi_w
+                seg[b, c, SEG_PH] = ph_w
+                seg[b, c, SEG_H2PO4] = h2_w
+    return True
+
+
+@jit
+def write_initial_sample(b, P, U, X, Z, ts, uo, save_units, target, ft):
+    """Sample 0: the resting state at t = 0."""
+    _write_sample(b, 0, ts, uo, X, Z, P, U, Z[b, Z_S], target, ft, save_units, True)
+
+
+@numba.njit(cache=True, parallel=True, nogil=True)
+def advance_batch(
+    k0, k1, dt, mode_g, value_g, contr_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
+):
+    """Advance every batch item in parallel (prange over the batch)."""
+    nb = P.shape[0]
+    ok = np.ones(nb, dtype=np.bool_)
+    for b in numba.prange(nb):
+        ok[b] = advance_one(
+            b, k0, k1, dt, mode_g, value_g, contr_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
+        )
+    return ok
+
+
+@jit
+def advance_serial(
+    k0, k1, dt, mode_g, value_g, contr_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
+):
+    """Advance every batch item on the calling thread."""
+    nb = P.shape[0]
+    ok = np.ones(nb, dtype=np.bool_)
+    for b in range(nb):
+        ok[b] = advance_one(
+            b, k0, k1, dt, mode_g, value_g, contr_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
+        )
+    return ok

@@ -1,0 +1,155 @@
+"""Step 4 - Hill-type muscle per unit (seed App. D eq. 12-20; van Soest & Bobbert 1993).
+
+Isometric: the muscle-tendon length is fixed; the state is the contractile
+element (CE) length ``lce``. Per unit: peak force ``fmax``, Hill constants
+``arel`` (a/fmax) and ``brel`` (b/lce_opt, 1/s), SEE stiffness ``ksee``.
+Shared geometry is packed in a tuple (see :func:`geometry`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from nmrun._jit import jit
+from nmrun.params import MuscleParams
+
+FAC_FORMS = {"van_soest": 0.0, "umberger": 1.0, "none": 2.0}
+# indices into the geometry tuple
+G_LCE_OPT, G_C0, G_FISO_MIN, G_S_PEN, G_L_MT, G_L_SLACK = 0, 1, 2, 3, 4, 5
+G_FAC_FORM, G_FAC_COEF, G_ECC_ASYM, G_ECC_SLOPE, G_Q_MIN = 6, 7, 8, 9, 10
+
+
+def force_length_c0(width: float) -> float:
+    """c0 = -1/width**2 (eq. 13)."""
+    return -1.0 / width**2
+
+
+def geometry(m: MuscleParams) -> tuple[float, ...]:
+    """Shared muscle constants as a float tuple for the kernel."""
+    return (
+        m.lce_opt_m,
+        force_length_c0(m.fl_width),
+        m.fiso_min,
+        m.lce_opt_m * math.sin(math.radians(m.pennation_opt_deg)),
+        m.mtu_length_m,
+        m.tendon_slack_m,
+        FAC_FORMS[m.velocity_activation_form],
+        m.velocity_activation_coef,
+        m.eccentric_force_asymptote,
+        m.eccentric_slope_factor,
+        m.activation_min,
+    )
+
+
+def see_stiffness_N_per_m2(fmax_N: np.ndarray, tendon_slack_m: float, strain: float) -> np.ndarray:
+    """ksee such that fsee = fmax at the given tendon strain (eq. 19: fsee = ksee sel**2)."""
+    return np.asarray(fmax_N) / (strain * tendon_slack_m) ** 2
+
+
+@jit
+def force_length(lce_m: float, lce_opt_m: float, c0: float, fiso_min: float) -> float:
+    """f_iso = c0 x**2 - 2 c0 x + c0 + 1, x = lce/lce_opt (eq. 14), floored at fiso_min."""
+    x = lce_m / lce_opt_m
+    return max(c0 * x * x - 2.0 * c0 * x + c0 + 1.0, fiso_min)
+
+
+@jit
+def cos_pennation(lce_m: float, s_pen_m: float) -> float:
+    """cos(pen) with pen = asin(lce_opt sin(pen_opt) / lce) (eq. 17)."""
+    r = s_pen_m / lce_m
+    if r > 0.999999:
+        r = 0.999999
+    return math.sqrt(1.0 - r * r)
+
+
+@jit
+def see_force_N(
+    lce_m: float, cos_pen: float, l_mt_m: float, l_slack_m: float, ksee: float
+) -> float:
+    """fsee = ksee max(sel, 0)**2, sel = l_mt - lce cos(pen) - l_slack (eq. 18-19)."""
+    sel = l_mt_m - lce_m * cos_pen - l_slack_m
+    if sel <= 0.0:
+        return 0.0
+    return ksee * sel * sel
+
+
+@jit
+def velocity_activation_factor(q: float, form: float, coef: float) -> float:
+    """f_ac of eq. 15 (garbled in the seed): van Soest min(1, coef q), Umberger q**coef, or 1."""
+    if form == 0.0:
+        return min(1.0, coef * q)
+    if form == 1.0:
+        return q**coef
+    return 1.0
+
+
+@jit
+def hill_velocity_norm(
+    fn: float, fiso: float, arel: float, brel: float, ecc_asym: float, ecc_slope: float
+) -> float:
+    """CE velocity (lce_opt/s, lengthening > 0) at normalised force ``fn = fce/(fmax q)``.
+
+    Concentric (eq. 16): ``(fn + arel)(v + brel) = (fiso + arel) brel``.
+    Eccentric (not printed; van Soest & Bobbert 1993): hyperbola through (0, fiso),
+    force asymptote ``ecc_asym fiso``, slope ``ecc_slope`` times the concentric one
+    at v = 0; continued linearly near the asymptote.
+    """
+    if fn <= fiso:
+        return brel * (1.0 - (fiso + arel) / (fn + arel))
+    c = fiso * (ecc_asym - 1.0) * brel / (ecc_slope * (fiso + arel))
+    r = fn / fiso
+    r_sw = ecc_asym - 0.05 * (ecc_asym - 1.0)
+    if r < r_sw:
+        return c * ((ecc_asym - 1.0) / (ecc_asym - r) - 1.0)
+    u_sw = c * ((ecc_asym - 1.0) / (ecc_asym - r_sw) - 1.0)
+    du = c * (ecc_asym - 1.0) / (ecc_asym - r_sw) ** 2 / fiso
+    return u_sw + du * (fn - r_sw * fiso)
+
+
+@jit
+def ce_rate(lce_m: float, q: float, fmax: float, arel: float, brel: float, ksee: float, g) -> float:
+    """dlce/dt (m/s) of one unit at activation q (eq. 16-20)."""
+    cp = cos_pennation(lce_m, g[G_S_PEN])
+    fce = see_force_N(lce_m, cp, g[G_L_MT], g[G_L_SLACK], ksee) / cp
+    fiso = force_length(lce_m, g[G_LCE_OPT], g[G_C0], g[G_FISO_MIN])
+    v = hill_velocity_norm(fce / (fmax * q), fiso, arel, brel, g[G_ECC_ASYM], g[G_ECC_SLOPE])
+    return velocity_activation_factor(q, g[G_FAC_FORM], g[G_FAC_COEF]) * g[G_LCE_OPT] * v
+
+
+@jit
+def ce_step(
+    lce_m: float, q: float, dt_s: float, fmax: float, arel: float, brel: float, ksee: float, g
+) -> float:
+    """Linearly-implicit (one Newton step of backward Euler) update of lce over dt."""
+    f0 = ce_rate(lce_m, q, fmax, arel, brel, ksee, g)
+    h = 1e-7 * g[G_LCE_OPT]
+    jac = (ce_rate(lce_m + h, q, fmax, arel, brel, ksee, g) - f0) / h
+    den = 1.0 - dt_s * jac
+    if den < 1.0:
+        den = 1.0
+    return lce_m + dt_s * f0 / den
+
+
+@jit
+def unit_tendon_force_N(lce_m: float, ksee: float, g) -> float:
+    """Force this unit's SEE transmits along the tendon (eq. 19)."""
+    return see_force_N(lce_m, cos_pennation(lce_m, g[G_S_PEN]), g[G_L_MT], g[G_L_SLACK], ksee)
+
+
+def equilibrium_lce_m(fmax_N: float, ksee: float, q: float, g: tuple[float, ...]) -> float:
+    """CE length at which SEE and CE forces balance at constant activation q (isometric rest)."""
+    s_pen, l_mt, l_slack = g[G_S_PEN], g[G_L_MT], g[G_L_SLACK]
+    free_len = l_mt - l_slack
+    hi = math.sqrt(free_len**2 + s_pen**2)  # sel = 0 here
+    sel_big = 2.0 * math.sqrt(fmax_N / ksee)  # fsee = 4 fmax
+    lo = math.sqrt(max(free_len - sel_big, 1e-6) ** 2 + s_pen**2)
+
+    def imbalance(lce: float) -> float:
+        cp = cos_pennation(lce, s_pen)
+        fce = see_force_N(lce, cp, l_mt, l_slack, ksee) / cp
+        return fce - fmax_N * q * force_length(lce, g[G_LCE_OPT], g[G_C0], g[G_FISO_MIN])
+
+    return float(brentq(imbalance, lo, hi, xtol=1e-14, rtol=1e-12))

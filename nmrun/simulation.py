@@ -1,0 +1,325 @@
+"""Python API: ``Simulation(params, protocol).run() -> Result``, and batches of parameter sets.
+
+>>> from nmrun import Simulation, load_params, load_protocol
+>>> res = Simulation(load_params("young"), load_protocol("mvc_12s")).run()
+>>> res.summary["peak_torque_Nm"]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from nmrun import kernel as K
+from nmrun.activation import decay_factor
+from nmrun.config import InputError
+from nmrun.controller import predicted_max_torque_Nm
+from nmrun.joint import joint_torque_Nm
+from nmrun.metabolism import PI_RISE_FORMS
+from nmrun.muscle import (
+    equilibrium_lce_m,
+    geometry,
+    see_stiffness_N_per_m2,
+    unit_tendon_force_N,
+)
+from nmrun.params import ExponentialRise, Params, PolyExp, SigmoidRise
+from nmrun.protocol import Grid, Protocol, compile_grid
+from nmrun.units import UnitTable, derive_units
+
+ProgressFn = Callable[[float, float], None]
+
+
+class NumericalFault(RuntimeError):
+    """A state became NaN/inf or left its physical range during a run."""
+
+
+def _polyexp(c: PolyExp) -> list[float]:
+    return [c.c0, c.c1, c.c2, c.exp_amplitude, c.exp_rate]
+
+
+def pack_scalars(p: Params, u: UnitTable, dt_s: float) -> np.ndarray:
+    """The scalar-parameter vector P[:] for one parameter set."""
+    me, mp = p.metabolism, p.motor_pool
+    v = np.zeros(K.NP)
+    v[K.P_GAIN_UP] = p.controller.gain_up_per_s
+    v[K.P_GAIN_DOWN] = p.controller.gain_down_per_s
+    v[K.P_EXP_DOWN] = p.controller.exponent_down
+    v[K.P_TMAX_EST] = predicted_max_torque_Nm(
+        p.muscle.fmax_total_N, p.joint.moment_arm_rest_m, p.joint.moment_arm_gain
+    )
+    v[K.P_EMAX] = u.excitation_max
+    v[K.P_FR_GAIN] = mp.gain_Hz
+    v[K.P_MFR] = mp.min_rate_Hz
+    v[K.P_CA_ON_STEPS] = round(p.activation.ca_on_ms * 1e-3 / dt_s, 9)
+    v[K.P_FMAX_TOTAL] = float(u.fmax_N.sum())
+    v[K.P_LMA0] = p.joint.moment_arm_rest_m
+    v[K.P_LMA_GAIN] = p.joint.moment_arm_gain
+    v[K.P_FAT_ON] = 1.0 if p.fatigue.enabled else 0.0
+    v[K.P_FAT_INT] = p.fatigue.intercept
+    v[K.P_FAT_SLOPE] = p.fatigue.slope_per_mM
+    v[K.P_PI_REST] = me.pi_rest_mM
+    v[K.P_PI_TOTAL] = me.phosphate_total_mM
+    v[K.P_PH_REST] = me.ph_rest
+    v[K.P_PK] = me.pk_h2po4
+    v[K.P_DRV_C0 : K.P_DRV_ER + 1] = _polyexp(me.drive.curve)
+    v[K.P_DRV_DEP] = me.drive.dep_max_mM_per_s
+    rise = me.pi_rise
+    v[K.P_RISE_FORM] = PI_RISE_FORMS[rise.form]
+    if isinstance(rise, SigmoidRise):
+        v[K.P_RISE_P1 : K.P_RISE_P3 + 1] = [rise.amplitude_mM, rise.midpoint_s, rise.width_s]
+    else:
+        assert isinstance(rise, ExponentialRise)
+        v[K.P_RISE_P1 : K.P_RISE_P3 + 1] = [rise.plateau_mM, rise.amplitude_mM, rise.rate_per_s]
+    v[K.P_PCR_K] = me.pcr_limit_exponent
+    v[K.P_CLOCK_CUMULATIVE] = 1.0 if me.contraction_clock == "cumulative" else 0.0
+    v[K.P_RA_C0 : K.P_RA_ER + 1] = _polyexp(me.recovery_amplitude_mM)
+    v[K.P_RK_C0 : K.P_RK_ER + 1] = _polyexp(me.recovery_rate_per_s)
+    v[K.P_GLY_DECAY_ON] = decay_factor(me.glycolysis_t_act_s, dt_s)
+    v[K.P_GLY_DECAY_OFF] = decay_factor(me.glycolysis_t_deact_s, dt_s)
+    v[K.P_KM] = me.glycolysis_km_mM
+    v[K.P_ATP_PER_H] = me.atp_per_proton_glycolysis
+    v[K.P_THETA] = me.ck_proton_coef_rest
+    v[K.P_THETA_PK] = me.ck_proton_pk
+    v[K.P_THETA_DEP] = 1.0 if me.ck_proton_form == "ph_dependent" else 0.0
+    v[K.P_MOX] = me.oxidative_proton_coef_rest
+    v[K.P_MOX_PK] = me.oxidative_proton_pk
+    v[K.P_MOX_DEP] = 1.0 if me.oxidative_proton_form == "ph_dependent" else 0.0
+    v[K.P_EFFLUX] = me.efflux_rate_mM_per_s_per_pH
+    v[K.P_BETA_INH] = me.buffer_inherent_mM_per_pH
+    v[K.P_BETA_PI] = me.buffer_pi_factor
+    return v
+
+
+def pack_units(p: Params, u: UnitTable, dt_s: float) -> np.ndarray:
+    """The per-unit constants U[:, m] for one parameter set."""
+    out = np.zeros((K.NU, u.fmax_N.size))
+    out[K.U_RT] = u.recruitment_threshold
+    out[K.U_PFR] = u.peak_rate_Hz
+    out[K.U_FMAX] = u.fmax_N
+    out[K.U_AREL] = u.arel
+    out[K.U_BREL] = u.brel_per_s
+    out[K.U_KSEE] = see_stiffness_N_per_m2(
+        u.fmax_N, p.muscle.tendon_slack_m, p.muscle.tendon_strain_at_fmax
+    )
+    out[K.U_ACT_ON] = decay_factor(u.t_act_ms * 1e-3, dt_s)
+    out[K.U_ACT_OFF] = decay_factor(u.t_deact_ms * 1e-3, dt_s)
+    out[K.U_L0] = u.glycolysis_peak_mM_per_s
+    out[K.U_WEIGHT] = u.force_weights
+    return out
+
+
+def initial_state(p: Params, u: UnitTable, g: tuple[float, ...], ksee: np.ndarray) -> np.ndarray:
+    """Resting state: act 0, CE at its isometric equilibrium at q_min, metabolites at rest."""
+    n = u.fmax_N.size
+    x = np.zeros((K.NX, n))
+    q0 = p.muscle.activation_min
+    # every unit has the same normalised mechanics (ksee scales with fmax): solve once
+    lce0 = equilibrium_lce_m(float(u.fmax_N[0]), float(ksee[0]), q0, g)
+    x[K.X_LCE] = lce0
+    x[K.X_PI] = p.metabolism.pi_rest_mM
+    x[K.X_PH] = p.metabolism.ph_rest
+    return x
+
+
+@dataclass
+class Result:
+    """Named time series and summaries of one run (one parameter set)."""
+
+    params: Params
+    protocol: Protocol
+    units: UnitTable
+    time_s: np.ndarray
+    series: dict[str, np.ndarray]
+    contractions: dict[str, np.ndarray]
+    summary: dict[str, float]
+    unit_series: dict[str, np.ndarray] | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time_s":
+            return self.time_s
+        return self.series[name]
+
+
+def summarize(
+    grid: Grid, time_s: np.ndarray, series: dict[str, np.ndarray], seg: np.ndarray
+) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """Per-contraction tables and the scalar summary (fatigue metrics of seed Ch. 3)."""
+    contr = {name: seg[:, i].copy() for i, (name, _u) in enumerate(K.SEG_FIELDS)}
+    contr["start_s"] = grid.contraction_start_s.copy()
+    contr["duration_s"] = grid.contraction_duration_s.copy()
+    torque = series["torque_Nm"]
+    nan = float("nan")
+    s: dict[str, float] = {
+        "duration_s": grid.duration_s,
+        "n_contractions": float(grid.n_contractions),
+        "peak_torque_Nm": float(np.max(contr["peak_torque_Nm"]))
+        if grid.n_contractions
+        else float(np.max(torque)),
+        "fatigue_tti_pct": nan,
+        "fatigue_peak_pct": nan,
+        "time_to_97pct_peak_s": nan,
+    }
+    if grid.n_contractions:
+        p0 = contr["peak_torque_Nm"][0]
+        start0, dur0 = grid.contraction_start_s[0], grid.contraction_duration_s[0]
+        in0 = (time_s > start0) & (time_s <= start0 + dur0)
+        hit = np.flatnonzero(in0 & (torque >= 0.97 * p0))
+        if hit.size:
+            s["time_to_97pct_peak_s"] = float(time_s[hit[0]] - start0)
+        if grid.n_contractions >= 2 and p0 > 0:
+            s["fatigue_peak_pct"] = float(100.0 * contr["peak_torque_Nm"][-1] / p0)
+            s["fatigue_tti_pct"] = float(
+                100.0 * contr["tti_Nms"][-1] / (p0 * grid.contraction_duration_s[-1])
+            )
+        for key, col in (
+            ("pi_mM", "end_pi_mM"),
+            ("pcr_mM", "end_pcr_mM"),
+            ("ph", "end_ph"),
+            ("h2po4_mM", "end_h2po4_mM"),
+        ):
+            s[f"end_exercise_{key}"] = float(contr[col][-1])
+    for key in ("pi_mM", "pcr_mM", "ph", "h2po4_mM"):
+        s[f"final_{key}"] = float(series[key][-1])
+    return contr, s
+
+
+class BatchSimulation:
+    """Run many parameter sets (same N) on one protocol in one kernel call."""
+
+    def __init__(self, params: Sequence[Params], protocol: Protocol, save_units: bool = False):
+        if not params:
+            raise InputError("batch: no parameter sets given")
+        ns = {p.motor_pool.n_units for p in params}
+        if len(ns) != 1:
+            raise InputError(
+                f"batch: all parameter sets need the same motor_pool.n_units (got {ns})"
+            )
+        self.params = list(params)
+        self.protocol = protocol
+        self.save_units = save_units
+        self.grid = compile_grid(protocol)
+
+    def run(
+        self,
+        progress: ProgressFn | None = None,
+        parallel: bool | None = None,
+        chunk_s: float = 5.0,
+    ) -> list[Result]:
+        grid, dt = self.grid, self.grid.dt_s
+        nb, n = len(self.params), self.params[0].motor_pool.n_units
+        tables = [derive_units(p) for p in self.params]
+        P = np.stack([pack_scalars(p, u, dt) for p, u in zip(self.params, tables, strict=True)])
+        U = np.stack([pack_units(p, u, dt) for p, u in zip(self.params, tables, strict=True)])
+        geoms = [geometry(p.muscle) for p in self.params]
+        G = np.array(geoms, dtype=np.float64)
+        X = np.stack(
+            [
+                initial_state(p, u, g, U[i, K.U_KSEE])
+                for i, (p, u, g) in enumerate(zip(self.params, tables, geoms, strict=True))
+            ]
+        )
+        Z = np.zeros((nb, K.NZ))
+        Z[:, K.Z_CONTRACTION] = -1.0
+        ns_out = grid.n_samples
+        ts = np.zeros((nb, ns_out, K.NS))
+        uo = np.zeros((nb, ns_out if self.save_units else 0, K.NUO, n), dtype=np.float32)
+        seg = np.zeros((nb, grid.n_contractions, K.NSEG))
+        mode0, value0 = int(grid.mode[0]), float(grid.value[0])
+        for b in range(nb):
+            f0 = np.array(
+                [
+                    unit_tendon_force_N(x, k, G[b])
+                    for x, k in zip(X[b, K.X_LCE], U[b, K.U_KSEE], strict=True)
+                ]
+            )
+            ft0 = float(f0.sum())
+            Z[b, K.Z_TORQUE] = joint_torque_Nm(
+                ft0, P[b, K.P_LMA0], P[b, K.P_LMA_GAIN], P[b, K.P_FMAX_TOTAL]
+            )
+            target0 = np.nan
+            if mode0 == 1:
+                target0 = value0 * P[b, K.P_TMAX_EST]
+            elif mode0 == 2:
+                target0 = value0
+            K.write_initial_sample(b, P, U, X, Z, ts, uo, self.save_units, target0, ft0)
+            if self.save_units:
+                uo[b, 0, K.UO_FORCE] = f0
+        use_parallel = nb > 1 if parallel is None else parallel
+        advance = K.advance_batch if use_parallel else K.advance_serial
+        chunk = max(grid.stride, int(round(chunk_s / dt)) // grid.stride * grid.stride)
+        k0 = 0
+        while k0 < grid.n_steps:
+            k1 = min(grid.n_steps, k0 + chunk)
+            ok = advance(
+                k0,
+                k1,
+                dt,
+                grid.mode,
+                grid.value,
+                grid.contraction,
+                grid.stride,
+                P,
+                G,
+                U,
+                X,
+                Z,
+                ts,
+                uo,
+                seg,
+                self.save_units,
+            )
+            if not ok.all():
+                b = int(np.flatnonzero(~ok)[0])
+                step, unit, var = (
+                    int(Z[b, i]) for i in (K.Z_FAULT_STEP, K.Z_FAULT_UNIT, K.Z_FAULT_VAR)
+                )
+                raise NumericalFault(
+                    f"numerical fault in parameter set {self.params[b].name!r} at t = "
+                    f"{(step + 1) * dt:.3f} s, unit {unit + 1}: {K.FAULT_VARS[var]} "
+                    "became non-finite or left its physical range"
+                )
+            k0 = k1
+            if progress is not None:
+                progress(k0 * dt, grid.duration_s)
+        time_s = np.arange(ns_out) * grid.stride * dt
+        results = []
+        for b, (p, u) in enumerate(zip(self.params, tables, strict=True)):
+            series = {name: ts[b, :, i].copy() for i, (name, _u, _d) in enumerate(K.SERIES)}
+            contr, summ = summarize(grid, time_s, series, seg[b])
+            unit_series = None
+            if self.save_units:
+                unit_series = {
+                    name: uo[b, :, i, :].copy() for i, (name, _u, _d) in enumerate(K.UNIT_SERIES)
+                }
+            results.append(
+                Result(
+                    params=p,
+                    protocol=self.protocol,
+                    units=u,
+                    time_s=time_s,
+                    series=series,
+                    contractions=contr,
+                    summary=summ,
+                    unit_series=unit_series,
+                    meta={"predicted_max_torque_Nm": float(P[b, K.P_TMAX_EST])},
+                )
+            )
+        return results
+
+
+class Simulation:
+    """One parameter set on one protocol (a batch of one, on the calling thread)."""
+
+    def __init__(self, params: Params, protocol: Protocol, save_units: bool = False):
+        self._batch = BatchSimulation([params], protocol, save_units=save_units)
+
+    @property
+    def grid(self) -> Grid:
+        return self._batch.grid
+
+    def run(self, progress: ProgressFn | None = None) -> Result:
+        return self._batch.run(progress=progress, parallel=False)[0]
