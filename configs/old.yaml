@@ -19,13 +19,13 @@ muscle:
 
 metabolism:
   drive:                         # seed App. F eq. 2
-    curve: {c0: -1.4175, exp_amplitude: 1.4046, exp_rate: -0.012}
+    curve: {form: polyexp, c0: -1.4175, exp_amplitude: 1.4046, exp_rate: -0.012}
     dep_max_mM_per_s: -0.9944    # seed App. F, Dep_max = 0.9944 (sign as Young's: act_met(100) = 1)
   pi_rise:                       # seed App. F eq. 1, coefficients not printed: free
     form: exponential
     plateau_mM: 25.0             # free: fit by eye to App. F figure (Pi ~ 20 mM after 12 s MVC)
     amplitude_mM: 21.0           # free: Pi(0) = plateau - amplitude = 4.0 mM ~ Pi_rest
     rate_per_s: 0.12             # free: 0.05-0.3 /s
-  recovery_amplitude_mM: {c0: -1.2379, c1: 0.117, c2: 0.0354}  # seed App. F eq. 5
-  recovery_rate_per_s: {c0: 0.0203, c1: 0.0009}                # seed App. F eq. 4
+  recovery_amplitude_mM: {form: polyexp, c0: -1.2379, c1: 0.117, c2: 0.0354}  # seed App. F eq. 5
+  recovery_rate_per_s: {form: polyexp, c0: 0.0203, c1: 0.0009}                # seed App. F eq. 4
   glycolysis_peak_mean_mM_per_s: 0.74  # seed Ch. 6: weighted mean 1.50 -> 0.74 mM ATP/s

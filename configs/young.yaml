@@ -57,7 +57,7 @@ metabolism:                      # Step 4a, App. D eq. 21-36, App. E, Ch. 5
   ph_rest: 7.05                  # seed Ch. 5, baseline pH 7.05
   pk_h2po4: 6.75                 # seed App. D eq. 34, pK 6.75
   drive:                         # act_met(A), A = 100 q: seed App. D eq. 21, App. E eq. 2
-    curve: {c0: 0.0045, c1: -0.0161, c2: 4.19e-5}
+    curve: {form: polyexp, c0: 0.0045, c1: -0.0161, c2: 4.19e-5}
     dep_max_mM_per_s: -1.189     # seed App. E, Dep_max = -1.189
   pi_rise:                       # seed App. E eq. 1 (derivative used as dPi/dt)
     form: sigmoid
@@ -66,8 +66,8 @@ metabolism:                      # Step 4a, App. D eq. 21-36, App. E, Ch. 5
     width_s: 6.03                # seed App. D
   pcr_limit_exponent: 0.5        # seed Ch. 5 eq. 1, (PCr/PCr_rest)^0.5
   contraction_clock: reset       # MODEL.md choice: Ct restarts at each protocol contraction
-  recovery_amplitude_mM: {c0: -5.049, c1: 1.196}                    # seed App. D eq. 23
-  recovery_rate_per_s: {c0: 0.0296, exp_amplitude: 1.0236, exp_rate: -0.4093}  # seed eq. 24
+  recovery_amplitude_mM: {form: polyexp, c0: -5.049, c1: 1.196}                    # seed App. D eq. 23
+  recovery_rate_per_s: {form: polyexp, c0: 0.0296, exp_amplitude: 1.0236, exp_rate: -0.4093}  # seed eq. 24
   glycolysis_t_act_s: 0.2        # seed App. D, GT_act
   glycolysis_t_deact_s: 1.2      # seed App. D, GT_deact
   glycolysis_peak_mean_mM_per_s: 1.5  # seed Ch. 4: force-weighted mean L0 = 1.5 mM ATP/s

@@ -21,12 +21,19 @@ def decay_factor(time_constant_s: np.ndarray | float, dt_s: float) -> np.ndarray
     return np.exp(-dt_s / np.asarray(time_constant_s))
 
 
+# Below this an activation is set to exactly 0: a relaxed unit otherwise decays into
+# subnormal floating-point numbers, whose arithmetic is ~100x slower. (Numerical, not
+# physiological: 1e-12 of full activation is far below anything measurable.)
+SUBNORMAL_GUARD = 1e-12
+
+
 @jit
 def activation_step(act: float, stim: float, decay_on: float, decay_off: float) -> float:
     """Exact step of eq. 9 over dt with piecewise-constant Stim (decay = exp(-dt/tau))."""
     if stim > 0.5:
         return 1.0 + (act - 1.0) * decay_on
-    return act * decay_off
+    act = act * decay_off
+    return act if act > SUBNORMAL_GUARD else 0.0
 
 
 @jit

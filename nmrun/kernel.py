@@ -49,70 +49,34 @@ from nmrun.protocol import (
 )
 
 # ---- scalar parameters P[b, :] ----
+# fmt: off
 (
-    P_GAIN_UP,
-    P_GAIN_DOWN,
-    P_EXP_DOWN,
-    P_TMAX_EST,
-    P_EMAX,
-    P_FR_GAIN,
-    P_MFR,
-    P_CA_ON_STEPS,
-    P_FMAX_TOTAL,
-    P_LMA0,
-    P_LMA_GAIN,
-    P_FAT_ON,
-    P_FAT_INT,
-    P_FAT_SLOPE,
-    P_PI_REST,
-    P_PI_TOTAL,
-    P_PH_REST,
-    P_PK,
-    P_DRV_C0,
-    P_DRV_C1,
-    P_DRV_C2,
-    P_DRV_EA,
-    P_DRV_ER,
-    P_DRV_DEP,
-    P_RISE_FORM,
-    P_RISE_P1,
-    P_RISE_P2,
-    P_RISE_P3,
-    P_PCR_K,
-    P_CLOCK_CUMULATIVE,
-    P_RA_C0,
-    P_RA_C1,
-    P_RA_C2,
-    P_RA_EA,
-    P_RA_ER,
-    P_RK_C0,
-    P_RK_C1,
-    P_RK_C2,
-    P_RK_EA,
-    P_RK_ER,
-    P_GLY_DECAY_ON,
-    P_GLY_DECAY_OFF,
-    P_KM,
-    P_ATP_PER_H,
-    P_THETA,
-    P_THETA_PK,
-    P_THETA_DEP,
-    P_MOX,
-    P_MOX_PK,
-    P_MOX_DEP,
-    P_EFFLUX,
-    P_BETA_INH,
-    P_BETA_PI,
-) = range(53)
-NP = 53
+    P_GAIN_UP, P_GAIN_DOWN, P_EXP_DOWN, P_TMAX_EST, P_EMAX, P_FR_GAIN, P_MFR, P_CA_ON_STEPS,
+    P_FMAX_TOTAL, P_LMA0, P_LMA_GAIN, P_FAT_ON, P_FAT_INT, P_FAT_SLOPE,
+    P_PI_REST, P_PI_TOTAL, P_PH_REST, P_PK,
+    P_DRV_C0, P_DRV_C1, P_DRV_C2, P_DRV_EA, P_DRV_ER, P_DRV_DEP,
+    P_RISE_FORM, P_RISE_P1, P_RISE_P2, P_RISE_P3, P_PCR_K, P_CLOCK_CUMULATIVE,
+    P_RA_C0, P_RA_C1, P_RA_C2, P_RA_EA, P_RA_ER,
+    P_RK_C0, P_RK_C1, P_RK_C2, P_RK_EA, P_RK_ER,
+    P_GLY_DECAY_ON, P_GLY_DECAY_OFF, P_KM, P_ATP_PER_H,
+    P_THETA, P_THETA_PK, P_THETA_DEP, P_MOX, P_MOX_PK, P_MOX_DEP,
+    P_EFFLUX, P_BETA_INH, P_BETA_PI, P_MET_SUBSTEPS,
+) = range(54)
+NP = 54
+# fmt: on
 
 # ---- per-unit constants U[b, :, m] ----
 U_RT, U_PFR, U_FMAX, U_AREL, U_BREL, U_KSEE, U_ACT_ON, U_ACT_OFF, U_L0, U_WEIGHT = range(10)
 NU = 10
 
 # ---- per-unit state X[b, :, m] ----
-X_ACT, X_LCE, X_COUNTER, X_RECRUITED, X_GACT, X_PI, X_PH, X_REC_AMP, X_REC_RATE, X_FR = range(10)
-NX = 10
+# fmt: off
+(
+    X_ACT, X_LCE, X_COUNTER, X_RECRUITED, X_GACT, X_PI, X_PH, X_REC_AMP, X_REC_RATE, X_FR,
+    X_LIM, X_QSUM,
+) = range(12)
+NX = 12
+# fmt: on
 
 # ---- per-item state Z[b, :] ----
 Z_S, Z_TORQUE, Z_CT, Z_RT, Z_CONTRACTION, Z_FAULT_STEP, Z_FAULT_UNIT, Z_FAULT_VAR = range(8)
@@ -225,6 +189,44 @@ def _write_sample(b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_unit
 
 
 @jit
+def unit_metabolism_step(
+    pi, ph, gact, l0, q_mean, contracting, slope, rt, rec_amp, rec_rate, dt_met, p
+):
+    """Explicit step of one unit's Pi and pH over the metabolic sub-step.
+
+    Returns (Pi, pH, ActLim) at the end of the sub-step.
+    """
+    pi_rest = p[P_PI_REST]
+    pi_total = p[P_PI_TOTAL]
+    gly = glycolysis_rate_mM_per_s(gact, l0, pi, pi_rest, p[P_KM])
+    if contracting:
+        drive = metabolic_drive(
+            q_mean, p[P_DRV_C0], p[P_DRV_C1], p[P_DRV_C2], p[P_DRV_EA], p[P_DRV_ER], p[P_DRV_DEP]
+        )
+        dpi = pi_contraction_rate(slope, drive, pi, pi_rest, pi_total, p[P_PCR_K])
+        oxid = 0.0
+    else:
+        if pi > pi_rest:
+            dpi = pi_recovery_rate(rt, rec_amp, rec_rate)
+            if pi + dpi * dt_met < pi_rest:
+                dpi = (pi_rest - pi) / dt_met
+        else:
+            dpi = 0.0
+        oxid = max(0.0, -dpi - gly)
+    theta = proton_coefficient(ph, p[P_THETA], p[P_THETA_PK], p[P_PH_REST], p[P_THETA_DEP])
+    mox = proton_coefficient(ph, p[P_MOX], p[P_MOX_PK], p[P_PH_REST], p[P_MOX_DEP])
+    eff = proton_efflux_mM_per_s(ph, p[P_PH_REST], p[P_EFFLUX])
+    net = net_proton_rate_mM_per_s(gly, dpi, oxid, theta, mox, eff, p[P_ATP_PER_H])
+    beta = buffer_capacity_mM_per_pH(pi, ph, p[P_BETA_INH], p[P_BETA_PI], p[P_PK])
+    ph_new = ph - net / beta * dt_met
+    pi_new = min(max(pi + dpi * dt_met, pi_rest), pi_total)
+    lim = activation_limit(
+        h2po4_mM(pi_new, ph_new, p[P_PK]), p[P_FAT_INT], p[P_FAT_SLOPE], p[P_FAT_ON]
+    )
+    return pi_new, ph_new, lim
+
+
+@jit
 def _fault(b, Z, k, m, var):
     Z[b, Z_FAULT_STEP] = k
     Z[b, Z_FAULT_UNIT] = m
@@ -240,6 +242,8 @@ def advance_one(
     g = G[b]
     p = P[b]
     n_steps = mode_g.shape[0]
+    n_met = int(p[P_MET_SUBSTEPS])
+    dt_met = n_met * dt
     for k in range(k0, k1):
         mode = mode_g[k]
         val = value_g[k]
@@ -281,8 +285,13 @@ def advance_one(
         drive_e = s * p[P_EMAX]
         ct = Z[b, Z_CT]
         rt = Z[b, Z_RT]
-        slope = pi_rise_slope_mM_per_s(ct, p[P_RISE_FORM], p[P_RISE_P1], p[P_RISE_P2], p[P_RISE_P3])
-        pi_rest = p[P_PI_REST]
+        sample_now = (k + 1) % stride == 0
+        met_now = (k + 1) % n_met == 0
+        slope = 0.0
+        if met_now and contracting:
+            slope = pi_rise_slope_mM_per_s(
+                ct, p[P_RISE_FORM], p[P_RISE_P1], p[P_RISE_P2], p[P_RISE_P3]
+            )
         pi_total = p[P_PI_TOTAL]
         ft = 0.0
         for m in range(n):
@@ -305,12 +314,8 @@ def advance_one(
             X[b, X_FR, m] = fr
             act = activation_step(X[b, X_ACT, m], stim, U[b, U_ACT_ON, m], U[b, U_ACT_OFF, m])
             X[b, X_ACT, m] = act
-            # Fatigue: H2PO4 limits activation
-            pi = X[b, X_PI, m]
-            ph = X[b, X_PH, m]
-            h2 = h2po4_mM(pi, ph, p[P_PK])
-            lim = activation_limit(h2, p[P_FAT_INT], p[P_FAT_SLOPE], p[P_FAT_ON])
-            q = limited_activation(act, lim, g[G_Q_MIN])
+            # Fatigue: H2PO4 limits activation (limit refreshed every metabolic sub-step)
+            q = limited_activation(act, X[b, X_LIM, m], g[G_Q_MIN])
             # Step 4: CE length, SEE force
             fmax = U[b, U_FMAX, m]
             ksee = U[b, U_KSEE, m]
@@ -318,43 +323,38 @@ def advance_one(
             X[b, X_LCE, m] = lce
             fsee = unit_tendon_force_N(lce, ksee, g)
             ft += fsee
-            if save_units:
-                j_next = (k + 1) // stride
-                if (k + 1) % stride == 0:
-                    uo[b, j_next, UO_FORCE, m] = fsee
-            # Step 4a: glycolysis, Pi, protons, pH
-            gact = activation_step(X[b, X_GACT, m], stim, p[P_GLY_DECAY_ON], p[P_GLY_DECAY_OFF])
-            X[b, X_GACT, m] = gact
-            gly = glycolysis_rate_mM_per_s(gact, U[b, U_L0, m], pi, pi_rest, p[P_KM])
-            if contracting:
-                drive = metabolic_drive(
-                    q, p[P_DRV_C0], p[P_DRV_C1], p[P_DRV_C2], p[P_DRV_EA], p[P_DRV_ER], p[P_DRV_DEP]
-                )
-                dpi = pi_contraction_rate(slope, drive, pi, pi_rest, pi_total, p[P_PCR_K])
-                oxid = 0.0
-            else:
-                if pi > pi_rest:
-                    dpi = pi_recovery_rate(rt, X[b, X_REC_AMP, m], X[b, X_REC_RATE, m])
-                    if pi + dpi * dt < pi_rest:
-                        dpi = (pi_rest - pi) / dt
-                else:
-                    dpi = 0.0
-                oxid = max(0.0, -dpi - gly)
-            theta = proton_coefficient(ph, p[P_THETA], p[P_THETA_PK], p[P_PH_REST], p[P_THETA_DEP])
-            mox = proton_coefficient(ph, p[P_MOX], p[P_MOX_PK], p[P_PH_REST], p[P_MOX_DEP])
-            eff = proton_efflux_mM_per_s(ph, p[P_PH_REST], p[P_EFFLUX])
-            net = net_proton_rate_mM_per_s(gly, dpi, oxid, theta, mox, eff, p[P_ATP_PER_H])
-            beta = buffer_capacity_mM_per_pH(pi, ph, p[P_BETA_INH], p[P_BETA_PI], p[P_PK])
-            ph_new = ph - net / beta * dt
-            pi_new = min(max(pi + dpi * dt, pi_rest), pi_total)
-            X[b, X_PI, m] = pi_new
-            X[b, X_PH, m] = ph_new
+            if save_units and sample_now:
+                uo[b, (k + 1) // stride, UO_FORCE, m] = fsee
             if not (np.isfinite(lce) and lce > 0.0):
                 _fault(b, Z, k, m, 1)
                 return False
-            if not (np.isfinite(ph_new) and 4.0 < ph_new < 9.0):
-                _fault(b, Z, k, m, 3)
-                return False
+            # Step 4a: glycolytic activation every step; Pi, pH on the metabolic sub-step
+            X[b, X_GACT, m] = activation_step(
+                X[b, X_GACT, m], stim, p[P_GLY_DECAY_ON], p[P_GLY_DECAY_OFF]
+            )
+            X[b, X_QSUM, m] += q
+            if met_now:
+                pi_new, ph_new, lim_new = unit_metabolism_step(
+                    X[b, X_PI, m],
+                    X[b, X_PH, m],
+                    X[b, X_GACT, m],
+                    U[b, U_L0, m],
+                    X[b, X_QSUM, m] / n_met,
+                    contracting,
+                    slope,
+                    rt,
+                    X[b, X_REC_AMP, m],
+                    X[b, X_REC_RATE, m],
+                    dt_met,
+                    p,
+                )
+                X[b, X_QSUM, m] = 0.0
+                X[b, X_PI, m] = pi_new
+                X[b, X_PH, m] = ph_new
+                X[b, X_LIM, m] = lim_new
+                if not (np.isfinite(ph_new) and 4.0 < ph_new < 9.0):
+                    _fault(b, Z, k, m, 3)
+                    return False
         torque = joint_torque_Nm(ft, p[P_LMA0], p[P_LMA_GAIN], p[P_FMAX_TOTAL])
         Z[b, Z_TORQUE] = torque
         Z[b, Z_S] = s
@@ -362,7 +362,6 @@ def advance_one(
             Z[b, Z_CT] = ct + dt
         else:
             Z[b, Z_RT] = rt + dt
-        sample_now = (k + 1) % stride == 0
         seg_end = contracting and (k + 1 == n_steps or contr_g[k + 1] != c)
         if contracting:
             if torque > seg[b, c, SEG_PEAK]:

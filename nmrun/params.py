@@ -142,8 +142,13 @@ class ExponentialRise(_Section):
 
 
 class PolyExp(_Section):
-    """c0 + c1*x + c2*x**2 + exp_amplitude * exp(exp_rate * x)."""
+    """c0 + c1*x + c2*x**2 + exp_amplitude * exp(exp_rate * x).
 
+    ``form: polyexp`` is required so that an ``extends:`` override replaces the
+    whole curve (coefficients left out are 0, never inherited from the parent).
+    """
+
+    form: Literal["polyexp"]
     c0: float = Field(default=0.0, ge=-1e3, le=1e3)
     c1: float = Field(default=0.0, ge=-1e3, le=1e3)
     c2: float = Field(default=0.0, ge=-1e3, le=1e3)

@@ -92,6 +92,12 @@ class Protocol(BaseModel):
     description: str = ""
     dt_s: float = Field(default=0.001, gt=0, le=0.005, description="integration step")
     period_s: float = Field(default=0.01, gt=0, le=10, description="output sampling period")
+    metabolic_dt_s: float = Field(
+        default=0.01,
+        gt=0,
+        le=0.1,
+        description="sub-step of Pi/pH (slow states); a multiple of dt_s; dt_s = every step",
+    )
     steps: list[Step] = Field(min_length=1)
 
     @model_validator(mode="after")
@@ -99,6 +105,9 @@ class Protocol(BaseModel):
         ratio = self.period_s / self.dt_s
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(f"period_s must be a positive multiple of dt_s ({self.dt_s})")
+        ratio = self.metabolic_dt_s / self.dt_s
+        if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(f"metabolic_dt_s must be a positive multiple of dt_s ({self.dt_s})")
         return self
 
 
@@ -108,6 +117,7 @@ class Grid:
 
     dt_s: float
     stride: int  # output sample every `stride` steps
+    metabolic_substeps: int  # Pi/pH updated every this many steps
     mode: np.ndarray  # int8 [n_steps]
     value: np.ndarray  # float64 [n_steps]: fraction of max, N m, S or Hz by mode
     contraction: np.ndarray  # int32 [n_steps]: contraction index, -1 in rest
@@ -186,6 +196,7 @@ def compile_grid(protocol: Protocol, max_steps: int = 50_000_000) -> Grid:
     return Grid(
         dt_s=dt,
         stride=int(round(protocol.period_s / dt)),
+        metabolic_substeps=int(round(protocol.metabolic_dt_s / dt)),
         mode=mode,
         value=value,
         contraction=contraction,

@@ -17,8 +17,9 @@ from nmrun import kernel as K
 from nmrun.activation import decay_factor
 from nmrun.config import InputError
 from nmrun.controller import predicted_max_torque_Nm
+from nmrun.fatigue import activation_limit
 from nmrun.joint import joint_torque_Nm
-from nmrun.metabolism import PI_RISE_FORMS
+from nmrun.metabolism import PI_RISE_FORMS, h2po4_mM
 from nmrun.muscle import (
     equilibrium_lce_m,
     geometry,
@@ -40,7 +41,7 @@ def _polyexp(c: PolyExp) -> list[float]:
     return [c.c0, c.c1, c.c2, c.exp_amplitude, c.exp_rate]
 
 
-def pack_scalars(p: Params, u: UnitTable, dt_s: float) -> np.ndarray:
+def pack_scalars(p: Params, u: UnitTable, dt_s: float, metabolic_substeps: int = 1) -> np.ndarray:
     """The scalar-parameter vector P[:] for one parameter set."""
     me, mp = p.metabolism, p.motor_pool
     v = np.zeros(K.NP)
@@ -90,6 +91,7 @@ def pack_scalars(p: Params, u: UnitTable, dt_s: float) -> np.ndarray:
     v[K.P_EFFLUX] = me.efflux_rate_mM_per_s_per_pH
     v[K.P_BETA_INH] = me.buffer_inherent_mM_per_pH
     v[K.P_BETA_PI] = me.buffer_pi_factor
+    v[K.P_MET_SUBSTEPS] = metabolic_substeps
     return v
 
 
@@ -121,6 +123,12 @@ def initial_state(p: Params, u: UnitTable, g: tuple[float, ...], ksee: np.ndarra
     x[K.X_LCE] = lce0
     x[K.X_PI] = p.metabolism.pi_rest_mM
     x[K.X_PH] = p.metabolism.ph_rest
+    x[K.X_LIM] = activation_limit(
+        h2po4_mM(p.metabolism.pi_rest_mM, p.metabolism.ph_rest, p.metabolism.pk_h2po4),
+        p.fatigue.intercept,
+        p.fatigue.slope_per_mM,
+        1.0 if p.fatigue.enabled else 0.0,
+    )
     return x
 
 
@@ -212,7 +220,12 @@ class BatchSimulation:
         grid, dt = self.grid, self.grid.dt_s
         nb, n = len(self.params), self.params[0].motor_pool.n_units
         tables = [derive_units(p) for p in self.params]
-        P = np.stack([pack_scalars(p, u, dt) for p, u in zip(self.params, tables, strict=True)])
+        P = np.stack(
+            [
+                pack_scalars(p, u, dt, grid.metabolic_substeps)
+                for p, u in zip(self.params, tables, strict=True)
+            ]
+        )
         U = np.stack([pack_units(p, u, dt) for p, u in zip(self.params, tables, strict=True)])
         geoms = [geometry(p.muscle) for p in self.params]
         G = np.array(geoms, dtype=np.float64)
