@@ -91,14 +91,17 @@ def load_raw(path: Path, _seen: tuple[Path, ...] = ()) -> dict[str, Any]:
     return deep_merge(load_raw(ppath, (*_seen, path)), data)
 
 
-def parse_set(expr: str) -> tuple[list[str], Any]:
+def parse_set(expr: str, source: str | Path = "") -> tuple[list[str], Any]:
     """Parse ``a.b.c=value`` (value read as YAML: numbers, true/false, null, lists)."""
+    where = f"{source}: " if source else ""
     if "=" not in expr:
-        raise InputError(f"--set {expr}: expected PATH=VALUE, e.g. motor_pool.peak_rate_Hz=50")
+        raise InputError(
+            f"{where}--set {expr}: expected PATH=VALUE, e.g. motor_pool.peak_rate_Hz=50"
+        )
     key, _, raw = expr.partition("=")
     parts = [k for k in key.strip().split(".") if k]
     if not parts:
-        raise InputError(f"--set {expr}: empty parameter path")
+        raise InputError(f"{where}--set {expr}: empty parameter path")
     try:
         value = yaml.safe_load(raw)
     except yaml.YAMLError:
@@ -107,15 +110,19 @@ def parse_set(expr: str) -> tuple[list[str], Any]:
 
 
 def apply_sets(
-    data: dict[str, Any], sets: Iterable[str | tuple[list[str], Any]], model: type[BaseModel]
+    data: dict[str, Any],
+    sets: Iterable[str | tuple[list[str], Any]],
+    model: type[BaseModel],
+    source: str | Path = "",
 ) -> dict[str, Any]:
     """Apply dotted overrides; a path that is not in the schema is an error."""
     out = copy.deepcopy(data)
+    where = f"{source}: " if source else ""
     for item in sets:
-        parts, value = parse_set(item) if isinstance(item, str) else item
+        parts, value = parse_set(item, source) if isinstance(item, str) else item
         dotted = ".".join(parts)
         if not schema_has_path(model, parts):
-            raise InputError(f"--set {dotted}: unknown parameter path")
+            raise InputError(f"{where}--set {dotted}: unknown parameter path")
         node = out
         for k in parts[:-1]:
             if not isinstance(node.get(k), dict):
@@ -177,7 +184,7 @@ def validate(model: type[M], data: Mapping[str, Any], source: str | Path) -> M:
 def load_params(name_or_path: str | Path = "young", sets: Iterable[str] = ()) -> Params:
     """Load and validate a parameter set by path or shipped name, with ``--set`` overrides."""
     path = resolve(name_or_path, "configs")
-    data = apply_sets(load_raw(path), sets, Params)
+    data = apply_sets(load_raw(path), sets, Params, path)
     return validate(Params, data, path)
 
 

@@ -108,6 +108,13 @@ class Protocol(BaseModel):
         ratio = self.metabolic_dt_s / self.dt_s
         if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(f"metabolic_dt_s must be a positive multiple of dt_s ({self.dt_s})")
+        for i, step in enumerate(_flatten(self.steps)):
+            n = step.duration_s / self.dt_s
+            if abs(n - round(n)) > 1e-6 * max(1.0, n):
+                raise ValueError(
+                    f"step {i + 1} (flattened): duration_s {step.duration_s} is not a multiple "
+                    f"of dt_s {self.dt_s}"
+                )
         return self
 
 
@@ -210,5 +217,5 @@ def load_protocol(name_or_path: str, sets: tuple[str, ...] = ()) -> Protocol:
     from nmrun.config import apply_sets
 
     path = resolve(name_or_path, "protocols")
-    data = apply_sets(load_raw(path), sets, Protocol)
+    data = apply_sets(load_raw(path), sets, Protocol, path)
     return validate(Protocol, data, path)

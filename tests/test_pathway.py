@@ -663,7 +663,8 @@ class TestController:
 
     @pytest.mark.parametrize("gain", [1000.0, 1e5])
     @pytest.mark.parametrize(
-        ("s", "tc", "tt"), [(0.99, 0.0, 1000.0), (0.01, 1000.0, 0.0), (1.0, 0.0, 50.0), (0.0, 50, 0)]
+        ("s", "tc", "tt"),
+        [(0.99, 0.0, 1000.0), (0.01, 1000.0, 0.0), (1.0, 0.0, 50.0), (0.0, 50, 0)],
     )
     def test_stays_in_unit_interval(self, gain, s, tc, tt):
         new = excitation_update(s, float(tc), float(tt), self.TMAX, gain, gain, 0.7, DT)

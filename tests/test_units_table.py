@@ -118,12 +118,10 @@ def test_glycolysis_peak_young_first(young):
 def test_motor_pool_in_table(young, old):
     rt1 = 30.0 ** (1 / 120)
     assert young.recruitment_threshold[0] == pytest.approx(rt1, rel=1e-14)
-    assert young.peak_rate_Hz[-1] == pytest.approx(46.0) and old.peak_rate_Hz[-1] == pytest.approx(
-        37.0
-    )
-    assert young.excitation_max == pytest.approx(49.0) and old.excitation_max == pytest.approx(
-        44.5
-    )
+    assert young.peak_rate_Hz[-1] == pytest.approx(46.0)
+    assert old.peak_rate_Hz[-1] == pytest.approx(37.0)
+    assert young.excitation_max == pytest.approx(49.0)
+    assert old.excitation_max == pytest.approx(44.5)
     assert not young.is_type_I.any() and not old.is_type_I.any()
 
 

@@ -1,0 +1,5 @@
+"""``python -m nmrun``."""
+
+from nmrun.cli import app
+
+app(prog_name="nmrun")
