@@ -34,14 +34,19 @@ def data_dir(kind: str) -> Path:
 
 
 def resolve(name_or_path: str | Path, kind: str) -> Path:
-    """Find a parameter set / protocol by path, or by shipped name (``old``, ``mvc_12s``)."""
+    """Find a file: an existing path as given, else a bare name among the shipped files.
+
+    ``--params old`` is the shipped ``old.yaml`` (from any directory); anything with a
+    directory part (``./old.yaml``, ``my/old.yaml``) is a path and must exist.
+    """
     p = Path(name_or_path).expanduser()
     if p.is_file():
         return p
     shipped = data_dir(kind)
-    for cand in (shipped / p.name, shipped / f"{p.name}.yaml"):
-        if cand.is_file() and (p.parent == Path(".") or not p.exists()):
-            return cand
+    if p.parent == Path("."):
+        for cand in (shipped / p.name, shipped / f"{p.name}.yaml"):
+            if cand.is_file():
+                return cand
     available = ", ".join(sorted(q.stem for q in shipped.glob("*.yaml")))
     raise InputError(f"{name_or_path}: no such file or shipped {kind[:-1]} (shipped: {available})")
 

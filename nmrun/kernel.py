@@ -190,19 +190,28 @@ def _write_sample(b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_unit
 
 @jit
 def unit_metabolism_step(
-    pi, ph, gact, l0, q_mean, contracting, slope, rt, rec_amp, rec_rate, dt_met, p
+    pi, ph, gact, l0, q_mean, contracting, recruited, slope, rt, rec_amp, rec_rate, dt_met, p
 ):
     """Explicit step of one unit's Pi and pH over the metabolic sub-step.
 
-    Returns (Pi, pH, ActLim) at the end of the sub-step.
+    During a protocol contraction Pi rises only in recruited units ("during muscle
+    model activation", App. D IVb). Returns (Pi, pH, ActLim) at the end of the sub-step.
     """
     pi_rest = p[P_PI_REST]
     pi_total = p[P_PI_TOTAL]
     gly = glycolysis_rate_mM_per_s(gact, l0, pi, pi_rest, p[P_KM])
     if contracting:
-        drive = metabolic_drive(
-            q_mean, p[P_DRV_C0], p[P_DRV_C1], p[P_DRV_C2], p[P_DRV_EA], p[P_DRV_ER], p[P_DRV_DEP]
-        )
+        drive = 0.0
+        if recruited:
+            drive = metabolic_drive(
+                q_mean,
+                p[P_DRV_C0],
+                p[P_DRV_C1],
+                p[P_DRV_C2],
+                p[P_DRV_EA],
+                p[P_DRV_ER],
+                p[P_DRV_DEP],
+            )
         dpi = pi_contraction_rate(slope, drive, pi, pi_rest, pi_total, p[P_PCR_K])
         oxid = 0.0
     else:
@@ -341,6 +350,7 @@ def advance_one(
                     U[b, U_L0, m],
                     X[b, X_QSUM, m] / n_met,
                     contracting,
+                    X[b, X_RECRUITED, m] > 0.0,
                     slope,
                     rt,
                     X[b, X_REC_AMP, m],

@@ -67,14 +67,30 @@ def glycolysis_rate_mM_per_s(
     return gact * peak_mM_per_s * x / ((km_mM - pi_rest_mM) + x)
 
 
+PROTON_COEF_FORMS = {"constant": 0.0, "lohmann": 1.0, "co2_hydration": 2.0}
+
+
 @jit
 def proton_coefficient(
-    ph: float, coef_rest: float, pk: float, ph_rest: float, dependent: float
+    ph: float, coef_rest: float, pk: float, ph_rest: float, form: float
 ) -> float:
-    """theta (CK) or M (oxidative): coef_rest (1 + 10**(pH_rest - pK)) / (1 + 10**(pH - pK))."""
-    if dependent == 0.0:
-        return coef_rest
-    return coef_rest * (1.0 + math.exp(LN10 * (ph_rest - pk))) / (1.0 + math.exp(LN10 * (ph - pk)))
+    """theta (CK) or M (oxidative) at pH, scaled to ``coef_rest`` at pH_rest.
+
+    form 1 (Lohmann, rises when acidic):
+        coef_rest (1 + 10**(pH_rest - pK)) / (1 + 10**(pH - pK));
+    form 2 (CO2 hydration, falls when acidic):
+        coef_rest (1 + 10**(pK - pH_rest)) / (1 + 10**(pK - pH));
+    form 0: constant.
+    """
+    if form == 1.0:
+        return (
+            coef_rest * (1.0 + math.exp(LN10 * (ph_rest - pk))) / (1.0 + math.exp(LN10 * (ph - pk)))
+        )
+    if form == 2.0:
+        return (
+            coef_rest * (1.0 + math.exp(LN10 * (pk - ph_rest))) / (1.0 + math.exp(LN10 * (pk - ph)))
+        )
+    return coef_rest
 
 
 @jit

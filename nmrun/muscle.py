@@ -120,13 +120,75 @@ def ce_rate(lce_m: float, q: float, fmax: float, arel: float, brel: float, ksee:
 
 
 @jit
+def ce_rate_and_slope(
+    lce_m: float, q: float, fmax: float, arel: float, brel: float, ksee: float, g
+) -> tuple[float, float]:
+    """dlce/dt (m/s) and its derivative with respect to lce (1/s), analytically.
+
+    Same equations as :func:`ce_rate`; one square root and shared intermediates.
+    Near the eccentric asymptote (linear continuation) only the dominant force
+    term enters the slope, which is all the linearly-implicit step needs.
+    """
+    lce_opt = g[G_LCE_OPT]
+    inv_l = 1.0 / lce_m
+    r = g[G_S_PEN] * inv_l
+    if r > 0.999999:
+        r = 0.999999
+    cp = math.sqrt(1.0 - r * r)
+    inv_cp = 1.0 / cp
+    sel = g[G_L_MT] - lce_m * cp - g[G_L_SLACK]
+    if sel > 0.0:
+        fsee = ksee * sel * sel
+        dfsee = -2.0 * ksee * sel * inv_cp  # dsel/dlce = -1/cos(pen)
+    else:
+        fsee = 0.0
+        dfsee = 0.0
+    dcp = r * r * inv_l * inv_cp  # d cos(pen) / d lce
+    fce = fsee * inv_cp
+    dfce = (dfsee - fce * dcp) * inv_cp
+    inv_fq = 1.0 / (fmax * q)
+    fn = fce * inv_fq
+    dfn = dfce * inv_fq
+    x = lce_m / lce_opt
+    c0 = g[G_C0]
+    fiso = c0 * x * x - 2.0 * c0 * x + c0 + 1.0
+    dfiso = 2.0 * c0 * (x - 1.0) / lce_opt
+    if fiso < g[G_FISO_MIN]:
+        fiso = g[G_FISO_MIN]
+        dfiso = 0.0
+    if fn <= fiso:
+        inv_d = 1.0 / (fn + arel)
+        v = brel * (1.0 - (fiso + arel) * inv_d)
+        dv = brel * ((fiso + arel) * inv_d * inv_d * dfn - inv_d * dfiso)
+    else:
+        asym = g[G_ECC_ASYM]
+        slopef = g[G_ECC_SLOPE]
+        am1 = asym - 1.0
+        c = fiso * am1 * brel / (slopef * (fiso + arel))
+        rr = fn / fiso
+        r_sw = asym - 0.05 * am1
+        if rr < r_sw:
+            inv_g = 1.0 / (asym - rr)
+            v = c * (am1 * inv_g - 1.0)
+            dv_dfn = c * am1 * inv_g * inv_g / fiso
+            dc = am1 * brel * arel / (slopef * (fiso + arel) ** 2)
+            dv_dfiso = dc * (am1 * inv_g - 1.0) - dv_dfn * rr
+            dv = dv_dfn * dfn + dv_dfiso * dfiso
+        else:
+            inv_g = 1.0 / (asym - r_sw)
+            du = c * am1 * inv_g * inv_g / fiso
+            v = c * (am1 * inv_g - 1.0) + du * (fn - r_sw * fiso)
+            dv = du * dfn
+    scale = velocity_activation_factor(q, g[G_FAC_FORM], g[G_FAC_COEF]) * lce_opt
+    return scale * v, scale * dv
+
+
+@jit
 def ce_step(
     lce_m: float, q: float, dt_s: float, fmax: float, arel: float, brel: float, ksee: float, g
 ) -> float:
     """Linearly-implicit (one Newton step of backward Euler) update of lce over dt."""
-    f0 = ce_rate(lce_m, q, fmax, arel, brel, ksee, g)
-    h = 1e-7 * g[G_LCE_OPT]
-    jac = (ce_rate(lce_m + h, q, fmax, arel, brel, ksee, g) - f0) / h
+    f0, jac = ce_rate_and_slope(lce_m, q, fmax, arel, brel, ksee, g)
     den = 1.0 - dt_s * jac
     if den < 1.0:
         den = 1.0

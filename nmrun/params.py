@@ -193,13 +193,13 @@ class MetabolismParams(_Section):
     glycolysis_km_mM: float = Field(gt=0, le=200, description="Km of phosphorylase for Pi")
     atp_per_proton_glycolysis: float = Field(gt=0, le=10, description="eq. 29 (1.5)")
     ck_proton_coef_rest: float = Field(ge=0, le=2, description="theta at pH_rest")
-    ck_proton_form: Literal["ph_dependent", "constant"] = Field(
+    ck_proton_form: Literal["lohmann", "constant"] = Field(
         description="theta(pH) = theta_rest*(1+10**(pH_rest-pK))/(1+10**(pH-pK)), or constant"
     )
     ck_proton_pk: float = Field(ge=4, le=9, description="pK of the theta(pH) form")
     oxidative_proton_coef_rest: float = Field(ge=0, le=2, description="M at pH_rest")
-    oxidative_proton_form: Literal["ph_dependent", "constant"] = Field(
-        description="M(pH), same form as theta(pH) with its own pK, or constant"
+    oxidative_proton_form: Literal["co2_hydration", "constant"] = Field(
+        description="M(pH) = M_rest*(1+10**(pK-pH_rest))/(1+10**(pK-pH)) (falls when acidic)"
     )
     oxidative_proton_pk: float = Field(ge=4, le=9, description="pK of the M(pH) form")
     efflux_rate_mM_per_s_per_pH: float = Field(ge=0, le=100, description="E_rate, Ch. 5 eq. 2")

@@ -52,7 +52,21 @@ N_STATE = 5  # act, lce, gact, pi, ph per unit
 
 @jit
 def reference_rhs(
-    tau, y, stim, contracting, ct0, rt0, rec_amp, rec_rate, p, u, g, t_act, t_deact, t_gly
+    tau,
+    y,
+    stim,
+    recruited,
+    contracting,
+    ct0,
+    rt0,
+    rec_amp,
+    rec_rate,
+    p,
+    u,
+    g,
+    t_act,
+    t_deact,
+    t_gly,
 ):
     """d/dt of [act, lce, gact, Pi, pH] for every unit; tau = time since the step began."""
     n = stim.shape[0]
@@ -80,15 +94,17 @@ def reference_rhs(
         dy[2 * n + m] = activation_rate(gact, stim[m], t_gly[0], t_gly[1])
         gly = glycolysis_rate_mM_per_s(gact, u[K.U_L0, m], pi, pi_rest, p[K.P_KM])
         if contracting:
-            drive = metabolic_drive(
-                q,
-                p[K.P_DRV_C0],
-                p[K.P_DRV_C1],
-                p[K.P_DRV_C2],
-                p[K.P_DRV_EA],
-                p[K.P_DRV_ER],
-                p[K.P_DRV_DEP],
-            )
+            drive = 0.0
+            if recruited[m]:
+                drive = metabolic_drive(
+                    q,
+                    p[K.P_DRV_C0],
+                    p[K.P_DRV_C1],
+                    p[K.P_DRV_C2],
+                    p[K.P_DRV_EA],
+                    p[K.P_DRV_ER],
+                    p[K.P_DRV_DEP],
+                )
             dpi = pi_contraction_rate(slope, drive, pi, pi_rest, p[K.P_PI_TOTAL], p[K.P_PCR_K])
             oxid = 0.0
         else:
@@ -222,7 +238,21 @@ def run_reference(
             rtol=rtol,
             atol=atol,
             jac_sparsity=sparsity if method in ("Radau", "BDF") else None,
-            args=(stim, c >= 0, ct, rt, rec_amp, rec_rate, p, u, g, t_act, t_deact, t_gly),
+            args=(
+                stim,
+                recruited.copy(),
+                c >= 0,
+                ct,
+                rt,
+                rec_amp,
+                rec_rate,
+                p,
+                u,
+                g,
+                t_act,
+                t_deact,
+                t_gly,
+            ),
         )
         if not sol.success:
             raise RuntimeError(f"reference path failed at t = {k * dt:.3f} s: {sol.message}")

@@ -19,7 +19,7 @@ from nmrun.config import InputError
 from nmrun.controller import predicted_max_torque_Nm
 from nmrun.fatigue import activation_limit
 from nmrun.joint import joint_torque_Nm
-from nmrun.metabolism import PI_RISE_FORMS, h2po4_mM
+from nmrun.metabolism import PI_RISE_FORMS, PROTON_COEF_FORMS, h2po4_mM
 from nmrun.muscle import (
     equilibrium_lce_m,
     geometry,
@@ -84,10 +84,10 @@ def pack_scalars(p: Params, u: UnitTable, dt_s: float, metabolic_substeps: int =
     v[K.P_ATP_PER_H] = me.atp_per_proton_glycolysis
     v[K.P_THETA] = me.ck_proton_coef_rest
     v[K.P_THETA_PK] = me.ck_proton_pk
-    v[K.P_THETA_DEP] = 1.0 if me.ck_proton_form == "ph_dependent" else 0.0
+    v[K.P_THETA_DEP] = PROTON_COEF_FORMS[me.ck_proton_form]
     v[K.P_MOX] = me.oxidative_proton_coef_rest
     v[K.P_MOX_PK] = me.oxidative_proton_pk
-    v[K.P_MOX_DEP] = 1.0 if me.oxidative_proton_form == "ph_dependent" else 0.0
+    v[K.P_MOX_DEP] = PROTON_COEF_FORMS[me.oxidative_proton_form]
     v[K.P_EFFLUX] = me.efflux_rate_mM_per_s_per_pH
     v[K.P_BETA_INH] = me.buffer_inherent_mM_per_pH
     v[K.P_BETA_PI] = me.buffer_pi_factor

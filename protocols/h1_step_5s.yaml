@@ -4,6 +4,6 @@ name: h1_step_5s
 description: Open-loop excitation step 0 -> 1 -> 0 (Ch. 3 H1 test of peak torque)
 period_s: 0.001
 steps:
-  - excitation: {duration_s: 0.5, level: 0.0}
+  - rest: {duration_s: 0.5}                 # excitation 0
   - excitation: {duration_s: 4.0, level: 1.0}
   - rest: {duration_s: 0.5}
