@@ -8,8 +8,11 @@ name: young
 description: Young men (21-35 y, n = 8), ankle dorsiflexors, Callahan 2012 Young model
 
 controller:                      # Step 1, App. D eq. 1-3 (as rates: 1000/s = seed's per-ms update)
-  gain_up_per_s: 1000.0          # seed App. D eq. 2 read literally at dt = 1 ms
-  gain_down_per_s: 1000.0        # seed App. D eq. 3 read literally at dt = 1 ms
+  gain_up_per_s: 31.8648         # free, 5-1000 1/s (form App. D eq. 2); calibrated: nmrun calibrate
+                                 #   (validation/calibration.yaml, 2026-12-14) to submax tracking and
+                                 #   MVC rise time; the literal per-ms update (1000/s) tracks within
+                                 #   ~21 % (20 % MVC), not the seed's 2.1 %
+  gain_down_per_s: 17.52         # free, 5-1000 1/s (form App. D eq. 3); calibrated as above
   exponent_down: 0.7             # seed App. D eq. 3, r = 0.7
 
 motor_pool:                      # Step 2, App. D eq. 4-8 (Fuglevand et al. 1993)
@@ -75,14 +78,15 @@ metabolism:                      # Step 4a, App. D eq. 21-36, App. E, Ch. 5
   glycolysis_km_mM: 18.94        # seed Ch. 4-6 (App. D prints 15; MODEL.md choice)
   atp_per_proton_glycolysis: 1.5 # seed App. D eq. 29 / Ch. 4 (H+ = L / 1.5)
   ck_proton_coef_rest: 0.357     # seed App. D, theta = 0.357 at exercise onset
-  ck_proton_form: ph_dependent   # seed App. D: "varied according to pH" (Walter et al. 1999)
+  ck_proton_form: lohmann        # seed App. D: "varied according to pH" (Walter et al. 1999)
   ck_proton_pk: 6.75             # Lohmann coefficient 1/(1+10^(pH-pK)) (Kushmerick 1997)
   oxidative_proton_coef_rest: 0.14  # seed App. D, M = 0.14 at onset
-  oxidative_proton_form: ph_dependent  # seed App. D: pH dependent (Walter et al. 1999)
-  oxidative_proton_pk: 6.1       # free: CO2/HCO3- pK (Kemp & Radda 1994); form is nmrun's reading
-  efflux_rate_mM_per_s_per_pH: 1.0  # free, range 0.1-2.0 mM/s/pH (Walter et al. 1999; Kemp 2005);
-                                 #   set by hand so Young end-exercise pH ~ 6.70 (Ch. 5, Lanza):
-                                 #   that target is therefore a calibration target, not held out
+  oxidative_proton_form: co2_hydration  # seed App. D: pH dependent (Walter et al. 1999); M falls
+                                 #   as pH falls, 1/(1+10^(pK-pH)) (Kemp & Radda 1994) [choice]
+  oxidative_proton_pk: 6.1       # free: CO2/HCO3- pK 6.1 (Kemp & Radda 1994)
+  efflux_rate_mM_per_s_per_pH: 0.829722  # free, 0.1-2.0 mM/s/pH (Walter et al. 1999; Kemp 2005);
+                                 #   calibrated: nmrun calibrate (validation/calibration.yaml,
+                                 #   2026-12-14) to Young end-exercise pH 6.70 (a calibration target)
   buffer_inherent_mM_per_pH: 5.0 # seed App. D, beta_inh = 5 mM/pH (MODEL.md)
   buffer_pi_factor: 2.303        # MODEL.md choice: ln(10) (seed prints 3.303)
 

@@ -236,6 +236,6 @@ def run() -> None:  # pragma: no cover - console entry alternative
 
 
 # ---- sub-commands that live in their own modules (each registers on `app`) ----
+from nmrun import cli_sweep as _cli_sweep  # noqa: E402,F401
 from nmrun import cli_tools as _cli_tools  # noqa: E402,F401
 from nmrun import cli_validate as _cli_validate  # noqa: E402,F401
-from nmrun import cli_sweep as _cli_sweep  # noqa: E402,F401
