@@ -40,7 +40,7 @@ from nmrun.metabolism import (
     proton_efflux_mM_per_s,
 )
 from nmrun.motor_pool import firing_rate_Hz
-from nmrun.muscle import G_Q_MIN, ce_step, unit_tendon_force_N
+from nmrun.muscle import G_Q_MIN, ce_step_force
 from nmrun.protocol import (
     MODE_EXCITATION,
     MODE_REST,
@@ -328,9 +328,10 @@ def advance_one(
             # Step 4: CE length, SEE force
             fmax = U[b, U_FMAX, m]
             ksee = U[b, U_KSEE, m]
-            lce = ce_step(X[b, X_LCE, m], q, dt, fmax, U[b, U_AREL, m], U[b, U_BREL, m], ksee, g)
+            lce, fsee = ce_step_force(
+                X[b, X_LCE, m], q, dt, fmax, U[b, U_AREL, m], U[b, U_BREL, m], ksee, g
+            )
             X[b, X_LCE, m] = lce
-            fsee = unit_tendon_force_N(lce, ksee, g)
             ft += fsee
             if save_units and sample_now:
                 uo[b, (k + 1) // stride, UO_FORCE, m] = fsee

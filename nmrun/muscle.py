@@ -123,7 +123,16 @@ def ce_rate(lce_m: float, q: float, fmax: float, arel: float, brel: float, ksee:
 def ce_rate_and_slope(
     lce_m: float, q: float, fmax: float, arel: float, brel: float, ksee: float, g
 ) -> tuple[float, float]:
-    """dlce/dt (m/s) and its derivative with respect to lce (1/s), analytically.
+    """dlce/dt (m/s) and its derivative with respect to lce (1/s), analytically."""
+    f, df, _fsee, _dfsee = ce_rate_slope_force(lce_m, q, fmax, arel, brel, ksee, g)
+    return f, df
+
+
+@jit
+def ce_rate_slope_force(
+    lce_m: float, q: float, fmax: float, arel: float, brel: float, ksee: float, g
+) -> tuple[float, float, float, float]:
+    """dlce/dt (m/s), its slope in lce (1/s), the SEE force (N) and its slope (N/m).
 
     Same equations as :func:`ce_rate`; one square root and shared intermediates.
     Near the eccentric asymptote (linear continuation) only the dominant force
@@ -180,7 +189,7 @@ def ce_rate_and_slope(
             v = c * (am1 * inv_g - 1.0) + du * (fn - r_sw * fiso)
             dv = du * dfn
     scale = velocity_activation_factor(q, g[G_FAC_FORM], g[G_FAC_COEF]) * lce_opt
-    return scale * v, scale * dv
+    return scale * v, scale * dv, fsee, dfsee
 
 
 @jit
@@ -193,6 +202,24 @@ def ce_step(
     if den < 1.0:
         den = 1.0
     return lce_m + dt_s * f0 / den
+
+
+@jit
+def ce_step_force(
+    lce_m: float, q: float, dt_s: float, fmax: float, arel: float, brel: float, ksee: float, g
+) -> tuple[float, float]:
+    """:func:`ce_step` plus the SEE force at the new length, to first order in the step.
+
+    ``fsee(lce + d) = fsee(lce) + fsee'(lce) d``: the neglected term, ksee d**2, is below
+    1e-6 fmax for any step the CE takes in 1 ms, and it is not carried in the state (the
+    next step starts from the exact force of the new length).
+    """
+    f0, jac, fsee, dfsee = ce_rate_slope_force(lce_m, q, fmax, arel, brel, ksee, g)
+    den = 1.0 - dt_s * jac
+    if den < 1.0:
+        den = 1.0
+    d = dt_s * f0 / den
+    return lce_m + d, max(fsee + dfsee * d, 0.0)
 
 
 @jit

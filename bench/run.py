@@ -1,0 +1,264 @@
+"""nmrun benchmark: speed, memory, accuracy and scaling of the engine.
+
+    python bench/run.py            # full run (several minutes on 2 cores)
+    python bench/run.py --quick    # smaller batches and fewer repeats
+
+Prints a table and writes bench/results.json. Plain Python timing
+(time.perf_counter), memory from resource.getrusage of child processes.
+Targets (issue 5) are reported next to each number; nothing here is a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+from nmrun import BatchSimulation, Simulation, __version__, load_params, load_protocol  # noqa: E402
+from nmrun.protocol import Protocol  # noqa: E402
+from nmrun.reference import run_reference  # noqa: E402
+
+
+def machine() -> dict[str, object]:
+    model = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+
+    return {
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "numba": numba.__version__,
+        "numpy": np.__version__,
+        "numba_threads": numba.get_num_threads(),
+        "nmrun": __version__,
+    }
+
+
+def child(code: str, env: dict[str, str] | None = None) -> tuple[float, int, str]:
+    """Run python code in a fresh process; (wall s, peak RSS kB of that child, stdout)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True,
+        env=dict(os.environ, **(env or {})), check=True,
+    )
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return wall, max(after, before), proc.stdout
+
+
+def rss_of_command(args: list[str], cwd: Path) -> tuple[float, float]:
+    """Wall time and peak RSS (MB) of one command in a fresh child (wait4 rusage)."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _pid, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    if status != 0:
+        raise RuntimeError(f"{args} failed: {proc.stderr.read().decode() if proc.stderr else ''}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def bench_jit() -> dict[str, float]:
+    code = (
+        "import time; t=time.perf_counter(); import nmrun; "
+        "from nmrun.protocol import Protocol; "
+        "p=Protocol(schema_version=1,name='b',steps=[{'target':{'duration_s':0.05,'level':50}}]); "
+        "nmrun.Simulation(nmrun.load_params('young'),p).run(); "
+        "print(time.perf_counter()-t)"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = {"NUMBA_CACHE_DIR": cache}
+        _w, _r, cold = child(code, env)
+        _w, _r, warm = child(code, env)
+    return {"cold_compile_s": float(cold), "warm_cache_load_s": float(warm)}
+
+
+def bench_single(repeats: int) -> dict[str, object]:
+    p, pr = load_params("young"), load_protocol("fatigue_6x12")
+    Simulation(p, pr).run()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        Simulation(p, pr).run()
+        times.append(time.perf_counter() - t0)
+    return {"median_s": statistics.median(times), "all_s": times}
+
+
+def bench_batch(sizes: list[int]) -> list[dict[str, float]]:
+    pr = load_protocol("fatigue_6x12")
+    base = load_params("young")
+    out = []
+    BatchSimulation([base, base], pr).run(parallel=True)  # compile the parallel kernel
+    for b in sizes:
+        sets = [
+            load_params("young", [f"motor_pool.peak_rate_Hz={50 + 6 * (i % 7) / 6:.4f}"])
+            for i in range(b)
+        ]
+        t0 = time.perf_counter()
+        BatchSimulation(sets, pr).run(parallel=b > 1)
+        wall = time.perf_counter() - t0
+        out.append({"batch": b, "wall_s": wall, "runs_per_s": b / wall})
+    return out
+
+
+def bench_memory() -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as d:
+        cwd = Path(d)
+        base = [sys.executable, "-m", "nmrun", "simulate", "-q"]
+        wall, rss = rss_of_command([*base, "--out", "a.h5"], cwd)
+        wall_u, rss_u = rss_of_command([*base, "--save-units", "--out", "b.h5"], cwd)
+        wall_h, rss_h = rss_of_command([sys.executable, "-m", "nmrun", "--version"], cwd)
+    return {
+        "simulate_rss_MB": rss, "simulate_wall_s": wall,
+        "simulate_save_units_rss_MB": rss_u, "simulate_save_units_wall_s": wall_u,
+        "cli_startup_wall_s": wall_h,
+    }
+
+
+def _mvc(dt: float, period: float, n_units: int = 120) -> tuple[object, Protocol]:
+    pr = Protocol(
+        schema_version=1, name="mvc_acc", dt_s=dt, period_s=period, metabolic_dt_s=0.01,
+        steps=[{"rest": {"duration_s": 0.5}}, {"target": {"duration_s": 12, "level": 110}},
+               {"rest": {"duration_s": 1.0}}],
+    )
+    return load_params("young", [f"motor_pool.n_units={n_units}"]), pr
+
+
+def bench_accuracy() -> dict[str, float]:
+    # fast kernel vs solve_ivp Radau reference (MVC onset, hold, relaxation), 120 units
+    params = load_params("young")
+    pr = Protocol(
+        schema_version=1, name="acc", period_s=0.001,
+        steps=[{"rest": {"duration_s": 0.05}}, {"target": {"duration_s": 0.6, "level": 110}},
+               {"rest": {"duration_s": 0.35}}],
+    )
+    t0 = time.perf_counter()
+    _t, ref = run_reference(params, pr)
+    ref_wall = time.perf_counter() - t0
+    fast = Simulation(params, pr).run()["torque_Nm"][1:]
+    mvc = float(ref.max())
+    # dt = 1 ms vs 0.1 ms over a full 12 s MVC, compared every 1 ms
+    p1, pr1 = _mvc(0.001, 0.001)
+    p2, pr2 = _mvc(0.0001, 0.001)
+    a = Simulation(p1, pr1).run()["torque_Nm"]
+    b = Simulation(p2, pr2).run()["torque_Nm"]
+    mvc12 = float(b.max())
+    return {
+        "fast_vs_reference_max_pct_mvc": float(100 * np.max(np.abs(fast - ref)) / mvc),
+        "reference_wall_s_per_simulated_s": ref_wall / 1.0,
+        "dt1ms_vs_dt0p1ms_max_pct_mvc": float(100 * np.max(np.abs(a - b)) / mvc12),
+        "dt1ms_vs_dt0p1ms_peak_diff_pct": float(100 * abs(a.max() - b.max()) / mvc12),
+    }
+
+
+def bench_scaling() -> dict[str, list[dict[str, float]]]:
+    def fatigue(count: float) -> Protocol:
+        steps = [{"target": {"duration_s": 12, "level": 110}}, {"rest": {"duration_s": 12}}]
+        if count < 1:
+            return Protocol(schema_version=1, name="s", steps=steps[:1])
+        return Protocol(schema_version=1, name="s",
+                        steps=[{"repeat": {"count": int(count), "steps": steps}}])
+
+    p = load_params("young")
+    Simulation(p, fatigue(0.5)).run()
+    dur = []
+    for count, seconds in ((0.5, 12), (3, 72), (6, 144), (12, 288)):
+        t0 = time.perf_counter()
+        Simulation(p, fatigue(count)).run()
+        w = time.perf_counter() - t0
+        dur.append({"simulated_s": seconds, "wall_s": w, "wall_per_simulated_s": w / seconds})
+    units = []
+    for n in (60, 120, 240):
+        pn = load_params("young", [f"motor_pool.n_units={n}"])
+        Simulation(pn, fatigue(0.5)).run()
+        t0 = time.perf_counter()
+        Simulation(pn, fatigue(6)).run()
+        w = time.perf_counter() - t0
+        units.append({"n_units": n, "wall_s": w, "wall_per_unit_s": w / n})
+    return {"duration": dur, "units": units}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="batches 1/8/32, 3 repeats")
+    ap.add_argument("--out", type=Path, default=HERE / "results.json")
+    args = ap.parse_args()
+    sizes = [1, 8, 32] if args.quick else [1, 8, 64, 256]
+    res: dict[str, object] = {"machine": machine(), "quick": args.quick}
+    steps = [
+        ("jit", bench_jit),
+        ("single_run", lambda: bench_single(3 if args.quick else 5)),
+        ("batch", lambda: bench_batch(sizes)),
+        ("memory", bench_memory),
+        ("accuracy", bench_accuracy),
+        ("scaling", bench_scaling),
+    ]
+    for name, fn in steps:
+        t0 = time.perf_counter()
+        res[name] = fn()
+        print(f"[{name} done in {time.perf_counter() - t0:.1f} s]", file=sys.stderr)
+    args.out.write_text(json.dumps(res, indent=2) + "\n")
+    print_table(res)
+    print(f"\nwritten {args.out}")
+
+
+def print_table(r: dict) -> None:
+    m = r["machine"]
+    print(f"nmrun {m['nmrun']} benchmark on {m['cpu']} ({m['cores']} cores), "
+          f"Python {m['python']}, numba {m['numba']}")
+    rows = [
+        ("JIT compile, cold (import + compile + tiny run)", f"{r['jit']['cold_compile_s']:.2f} s",
+         ""),
+        ("cache load, warm (import + cached kernel + tiny run)",
+         f"{r['jit']['warm_cache_load_s']:.2f} s", "<= 2 s"),
+        ("Young fatigue_6x12, 120 units, 1 ms, single thread (median)",
+         f"{r['single_run']['median_s']:.3f} s", "<= 0.5 s (stretch 0.3 s)"),
+    ]
+    for b in r["batch"]:
+        rows.append((f"batched throughput, batch {b['batch']}, all cores",
+                     f"{b['runs_per_s']:.2f} runs/s", ">= 6 runs/s"))
+    mem = r["memory"]
+    rows += [
+        ("peak RSS, default nmrun simulate", f"{mem['simulate_rss_MB']:.0f} MB", "<= 150 MB"),
+        ("peak RSS, nmrun simulate --save-units", f"{mem['simulate_save_units_rss_MB']:.0f} MB",
+         ""),
+        ("nmrun --version wall (import cost)", f"{mem['cli_startup_wall_s']:.2f} s", ""),
+        ("fast kernel vs Radau reference, max |dT|",
+         f"{r['accuracy']['fast_vs_reference_max_pct_mvc']:.3f} % MVC", "<= 1 %"),
+        ("dt 1 ms vs 0.1 ms (12 s MVC), max |dT|",
+         f"{r['accuracy']['dt1ms_vs_dt0p1ms_max_pct_mvc']:.3f} % MVC", ""),
+    ]
+    for d in r["scaling"]["duration"]:
+        rows.append((f"scaling: {d['simulated_s']} s simulated",
+                     f"{d['wall_s']:.2f} s ({1e3 * d['wall_per_simulated_s']:.2f} ms/s)", "linear"))
+    for u in r["scaling"]["units"]:
+        rows.append((f"scaling: {u['n_units']} units, 144 s",
+                     f"{u['wall_s']:.2f} s ({1e3 * u['wall_per_unit_s']:.2f} ms/unit)", "linear"))
+    w = max(len(a) for a, _b, _c in rows)
+    for a, b, c in rows:
+        print(f"  {a:<{w}}  {b:>24}  {c}")
+
+
+if __name__ == "__main__":
+    main()
