@@ -7,6 +7,7 @@ import math
 import shlex
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -180,6 +181,13 @@ def simulate(
     cite: Annotated[
         bool, typer.Option("--cite", help="Print the references of the model steps and exit.")
     ] = False,
+    keep_partial: Annotated[
+        bool,
+        typer.Option(
+            "--keep-partial",
+            help="On a numerical fault, keep the trace up to the fault in OUT.partial.h5.",
+        ),
+    ] = False,
 ) -> None:
     """Run one parameter set on one protocol and write an HDF5 results file."""
     from nmrun.citations import format_citations
@@ -199,7 +207,11 @@ def simulate(
             Path("results").mkdir(exist_ok=True)
             out = Path("results") / f"{p.name}_{pr.name}.h5"
         check_writable(out, force)
-        sim = Simulation(p, pr, save_units=save_units)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            sim = Simulation(p, pr, save_units=save_units)
+        for w in caught:
+            typer.echo(f"warning: {w.message}", err=True)
     except InputError as exc:
         fail(str(exc))
         return
@@ -208,6 +220,12 @@ def simulate(
         with _Progress(f"{p.name} / {pr.name}", enabled=not (quiet or as_json)) as bar:
             res = sim.run(progress=bar)
     except NumericalFault as exc:
+        if keep_partial and exc.partial is not None:
+            from nmrun.results_io import write_partial
+
+            part = out.with_name(out.stem + ".partial.h5")
+            write_partial(part, exc.partial, command_line(), str(exc), save_units)
+            typer.echo(f"partial trace up to the fault written to {part}", err=True)
         fail(str(exc), code=3)
         return
     wall = time.perf_counter() - t0

@@ -180,6 +180,16 @@ def write_result(path: Path, res: Result, command: str, force: bool, save_units:
     return path
 
 
+def write_partial(path: Path, res: Result, command: str, fault: str, save_units: bool) -> Path:
+    """The trace up to a numerical fault, clearly marked (root attrs ``partial``, ``fault``)."""
+    with atomic_h5(path, force=True) as f:
+        write_root_attrs(f, command, kind="simulation")
+        f.attrs["partial"] = True
+        f.attrs["fault"] = fault
+        write_result_group(f, res, save_units)
+    return path
+
+
 def read_summary(path: Path) -> dict[str, Any]:
     """Scalar summary of a results file (for tools and tests)."""
     with h5py.File(path, "r") as f:

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -27,14 +28,33 @@ from nmrun.muscle import (
     unit_tendon_force_N,
 )
 from nmrun.params import ExponentialRise, Params, PolyExp, SigmoidRise
-from nmrun.protocol import Grid, Protocol, compile_grid
+from nmrun.protocol import MODE_TARGET_FRACTION, MODE_TARGET_NM, Grid, Protocol, compile_grid
 from nmrun.units import UnitTable, derive_units
 
 ProgressFn = Callable[[float, float], None]
 
+# MVC protocols ask for 110 % of the predicted maximum on purpose (seed Ch. 4-6) to keep
+# excitation saturated; targets above this fraction are flagged as unreachable.
+MAX_SENSIBLE_TARGET_FRACTION = 1.2
+
+
+class UnreachableTargetWarning(UserWarning):
+    """A protocol target the parameter set cannot produce."""
+
 
 class NumericalFault(RuntimeError):
-    """A state became NaN/inf or left its physical range during a run."""
+    """A state became NaN/inf or left its physical range during a run.
+
+    ``partial`` holds the faulty parameter set's trace up to the last sample before
+    the fault (its summary marked ``partial = 1``), for a clearly marked partial file.
+    """
+
+    def __init__(self, message: str, time_s: float, unit: int, variable: str):
+        super().__init__(message)
+        self.time_s = time_s
+        self.unit = unit
+        self.variable = variable
+        self.partial: Result | None = None
 
 
 def _polyexp(c: PolyExp) -> list[float]:
@@ -210,6 +230,28 @@ class BatchSimulation:
         self.protocol = protocol
         self.save_units = save_units
         self.grid = compile_grid(protocol)
+        self._warn_unreachable_targets()
+
+    def _warn_unreachable_targets(self) -> None:
+        """A target above what the parameter set can produce is a warning, not an error."""
+        g = self.grid
+        frac = g.value[g.mode == MODE_TARGET_FRACTION]
+        nm = g.value[g.mode == MODE_TARGET_NM]
+        for p in self.params:
+            tmax = predicted_max_torque_Nm(
+                p.muscle.fmax_total_N, p.joint.moment_arm_rest_m, p.joint.moment_arm_gain
+            )
+            worst = max(
+                float(frac.max()) * tmax if frac.size else 0.0, float(nm.max()) if nm.size else 0.0
+            )
+            if worst > MAX_SENSIBLE_TARGET_FRACTION * tmax:
+                warnings.warn(
+                    f"protocol {self.protocol.name}: target {worst:.1f} N m is above "
+                    f"{MAX_SENSIBLE_TARGET_FRACTION:.0%} of the predicted maximum of "
+                    f"{p.name} ({tmax:.1f} N m); excitation will saturate at S = 1",
+                    UnreachableTargetWarning,
+                    stacklevel=3,
+                )
 
     def run(
         self,
@@ -290,23 +332,41 @@ class BatchSimulation:
                 step, unit, var = (
                     int(Z[b, i]) for i in (K.Z_FAULT_STEP, K.Z_FAULT_UNIT, K.Z_FAULT_VAR)
                 )
-                raise NumericalFault(
+                fault = NumericalFault(
                     f"numerical fault in parameter set {self.params[b].name!r} at t = "
                     f"{(step + 1) * dt:.3f} s, unit {unit + 1}: {K.FAULT_VARS[var]} "
-                    "became non-finite or left its physical range"
+                    "became non-finite or left its physical range",
+                    (step + 1) * dt, unit + 1, K.FAULT_VARS[var],
                 )
+                n_ok = (step + 1) // grid.stride  # samples 0 .. n_ok - 1 are complete
+                fault.partial = self._results(
+                    grid, tables, P, ts, uo, seg, n_ok, only=b
+                )[0]
+                fault.partial.summary["partial"] = 1.0
+                raise fault
             k0 = k1
             if progress is not None:
                 progress(k0 * dt, grid.duration_s)
-        time_s = np.arange(ns_out) * grid.stride * dt
+        return self._results(grid, tables, P, ts, uo, seg, ns_out)
+
+    def _results(
+        self, grid: Grid, tables: list[UnitTable], P: np.ndarray, ts: np.ndarray,
+        uo: np.ndarray, seg: np.ndarray, n_samples: int, only: int | None = None,
+    ) -> list[Result]:
+        time_s = np.arange(n_samples) * grid.stride * grid.dt_s
         results = []
         for b, (p, u) in enumerate(zip(self.params, tables, strict=True)):
-            series = {name: ts[b, :, i].copy() for i, (name, _u, _d) in enumerate(K.SERIES)}
+            if only is not None and b != only:
+                continue
+            series = {
+                name: ts[b, :n_samples, i].copy() for i, (name, _u, _d) in enumerate(K.SERIES)
+            }
             contr, summ = summarize(grid, time_s, series, seg[b])
             unit_series = None
             if self.save_units:
                 unit_series = {
-                    name: uo[b, :, i, :].copy() for i, (name, _u, _d) in enumerate(K.UNIT_SERIES)
+                    name: uo[b, :n_samples, i, :].copy()
+                    for i, (name, _u, _d) in enumerate(K.UNIT_SERIES)
                 }
             results.append(
                 Result(
