@@ -19,6 +19,8 @@ the previous step's torque. The kernel is resumable: it advances steps
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -28,7 +30,7 @@ from nmrun.controller import excitation_update
 from nmrun.fatigue import activation_limit, limited_activation
 from nmrun.joint import joint_torque_Nm, moment_arm_m
 from nmrun.metabolism import (
-    buffer_capacity_mM_per_pH,
+    LN10,
     glycolysis_rate_mM_per_s,
     h2po4_mM,
     metabolic_drive,
@@ -36,7 +38,7 @@ from nmrun.metabolism import (
     pi_contraction_rate,
     pi_recovery_rate,
     pi_rise_slope_mM_per_s,
-    proton_coefficient,
+    proton_coefficient_from_power,
     proton_efflux_mM_per_s,
 )
 from nmrun.motor_pool import firing_rate_Hz
@@ -60,9 +62,9 @@ from nmrun.protocol import (
     P_RK_C0, P_RK_C1, P_RK_C2, P_RK_EA, P_RK_ER,
     P_GLY_DECAY_ON, P_GLY_DECAY_OFF, P_KM, P_ATP_PER_H,
     P_THETA, P_THETA_PK, P_THETA_DEP, P_MOX, P_MOX_PK, P_MOX_DEP,
-    P_EFFLUX, P_BETA_INH, P_BETA_PI, P_MET_SUBSTEPS,
-) = range(54)
-NP = 54
+    P_EFFLUX, P_BETA_INH, P_BETA_PI, P_MET_SUBSTEPS, P_THETA_NORM, P_MOX_NORM,
+) = range(56)
+NP = 56
 # fmt: on
 
 # ---- per-unit constants U[b, :, m] ----
@@ -222,11 +224,20 @@ def unit_metabolism_step(
         else:
             dpi = 0.0
         oxid = max(0.0, -dpi - gly)
-    theta = proton_coefficient(ph, p[P_THETA], p[P_THETA_PK], p[P_PH_REST], p[P_THETA_DEP])
-    mox = proton_coefficient(ph, p[P_MOX], p[P_MOX_PK], p[P_PH_REST], p[P_MOX_DEP])
+    # 10**(pH - pK) once per pK: it gives H2PO4, beta_Pi, theta and M (same formulas as
+    # metabolism.h2po4_mM, buffer_capacity_mM_per_pH and proton_coefficient)
+    y = math.exp(LN10 * (ph - p[P_PK]))
+    theta = p[P_THETA]
+    if p[P_THETA_DEP] != 0.0:
+        yt = y if p[P_THETA_PK] == p[P_PK] else math.exp(LN10 * (ph - p[P_THETA_PK]))
+        theta = proton_coefficient_from_power(yt, p[P_THETA_NORM], p[P_THETA_DEP])
+    mox = p[P_MOX]
+    if p[P_MOX_DEP] != 0.0:
+        ym = y if p[P_MOX_PK] == p[P_PK] else math.exp(LN10 * (ph - p[P_MOX_PK]))
+        mox = proton_coefficient_from_power(ym, p[P_MOX_NORM], p[P_MOX_DEP])
     eff = proton_efflux_mM_per_s(ph, p[P_PH_REST], p[P_EFFLUX])
     net = net_proton_rate_mM_per_s(gly, dpi, oxid, theta, mox, eff, p[P_ATP_PER_H])
-    beta = buffer_capacity_mM_per_pH(pi, ph, p[P_BETA_INH], p[P_BETA_PI], p[P_PK])
+    beta = p[P_BETA_INH] + p[P_BETA_PI] * pi / ((1.0 + y) * (1.0 + 1.0 / y))
     ph_new = ph - net / beta * dt_met
     pi_new = min(max(pi + dpi * dt_met, pi_rest), pi_total)
     lim = activation_limit(
@@ -398,7 +409,7 @@ def write_initial_sample(b, P, U, X, Z, ts, uo, save_units, target, ft):
     _write_sample(b, 0, ts, uo, X, Z, P, U, Z[b, Z_S], target, ft, save_units, True)
 
 
-@numba.njit(cache=True, parallel=True, nogil=True)
+@numba.njit(cache=True, parallel=True, nogil=True, error_model="numpy")
 def advance_batch(
     k0, k1, dt, mode_g, value_g, contr_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
 ):

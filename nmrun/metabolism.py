@@ -22,7 +22,10 @@ LN10 = math.log(10.0)
 @jit
 def polyexp(x: float, c0: float, c1: float, c2: float, e_amp: float, e_rate: float) -> float:
     """c0 + c1 x + c2 x**2 + e_amp exp(e_rate x): the seed's fitted coefficient curves."""
-    return c0 + c1 * x + c2 * x * x + e_amp * math.exp(e_rate * x)
+    v = c0 + c1 * x + c2 * x * x
+    if e_amp != 0.0:
+        v += e_amp * math.exp(e_rate * x)
+    return v
 
 
 @jit
@@ -49,6 +52,8 @@ def pi_contraction_rate(
 ) -> float:
     """dPi/dt while contracting: slope x act_met x (PCr/PCr_rest)**k (Ch. 5 eq. 1)."""
     pcr_ratio = max(total_mM - pi_mM, 0.0) / (total_mM - pi_rest_mM)
+    if k == 0.5:
+        return slope * drive * math.sqrt(pcr_ratio)
     return slope * drive * pcr_ratio**k
 
 
@@ -82,15 +87,30 @@ def proton_coefficient(
         coef_rest (1 + 10**(pK - pH_rest)) / (1 + 10**(pK - pH));
     form 0: constant.
     """
+    if form == 0.0:
+        return coef_rest
+    norm = proton_coefficient_norm(coef_rest, pk, ph_rest, form)
+    return proton_coefficient_from_power(math.exp(LN10 * (ph - pk)), norm, form)
+
+
+@jit
+def proton_coefficient_norm(coef_rest: float, pk: float, ph_rest: float, form: float) -> float:
+    """The pH-independent factor of :func:`proton_coefficient` (precomputed by the kernel)."""
     if form == 1.0:
-        return (
-            coef_rest * (1.0 + math.exp(LN10 * (ph_rest - pk))) / (1.0 + math.exp(LN10 * (ph - pk)))
-        )
+        return coef_rest * (1.0 + math.exp(LN10 * (ph_rest - pk)))
     if form == 2.0:
-        return (
-            coef_rest * (1.0 + math.exp(LN10 * (pk - ph_rest))) / (1.0 + math.exp(LN10 * (pk - ph)))
-        )
+        return coef_rest * (1.0 + math.exp(LN10 * (pk - ph_rest)))
     return coef_rest
+
+
+@jit
+def proton_coefficient_from_power(y: float, norm: float, form: float) -> float:
+    """:func:`proton_coefficient` from ``y = 10**(pH - pK)`` and its normalisation."""
+    if form == 1.0:
+        return norm / (1.0 + y)
+    if form == 2.0:
+        return norm / (1.0 + 1.0 / y)
+    return norm
 
 
 @jit

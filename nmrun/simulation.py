@@ -20,7 +20,12 @@ from nmrun.config import InputError
 from nmrun.controller import predicted_max_torque_Nm
 from nmrun.fatigue import activation_limit
 from nmrun.joint import joint_torque_Nm
-from nmrun.metabolism import PI_RISE_FORMS, PROTON_COEF_FORMS, h2po4_mM
+from nmrun.metabolism import (
+    PI_RISE_FORMS,
+    PROTON_COEF_FORMS,
+    h2po4_mM,
+    proton_coefficient_norm,
+)
 from nmrun.muscle import (
     equilibrium_lce_m,
     geometry,
@@ -112,6 +117,12 @@ def pack_scalars(p: Params, u: UnitTable, dt_s: float, metabolic_substeps: int =
     v[K.P_BETA_INH] = me.buffer_inherent_mM_per_pH
     v[K.P_BETA_PI] = me.buffer_pi_factor
     v[K.P_MET_SUBSTEPS] = metabolic_substeps
+    v[K.P_THETA_NORM] = proton_coefficient_norm(
+        me.ck_proton_coef_rest, me.ck_proton_pk, me.ph_rest, v[K.P_THETA_DEP]
+    )
+    v[K.P_MOX_NORM] = proton_coefficient_norm(
+        me.oxidative_proton_coef_rest, me.oxidative_proton_pk, me.ph_rest, v[K.P_MOX_DEP]
+    )
     return v
 
 
