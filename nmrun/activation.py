@@ -44,10 +44,14 @@ def activation_rate(act: float, stim: float, t_act_s: float, t_deact_s: float) -
     return (stim - act) * (rc1 * stim + rc2)
 
 
+# Tolerance when comparing accumulated step counts (floating-point round-off only).
+COUNT_TOL = 1e-9
+
+
 @jit
 def pulse_on(counter_steps: float, ca_on_steps: float) -> float:
     """Stim = 1 while the interpulse counter is below Ca_on (both in steps)."""
-    return 1.0 if counter_steps < ca_on_steps - 1e-9 else 0.0
+    return 1.0 if counter_steps < ca_on_steps - COUNT_TOL else 0.0
 
 
 @jit
@@ -59,7 +63,7 @@ def advance_counter(counter_steps: float, rate_Hz: float, dt_s: float) -> float:
     """
     ipi_steps = 1.0 / (rate_Hz * dt_s)
     counter_steps += 1.0
-    if counter_steps >= ipi_steps - 1e-9:
+    if counter_steps >= ipi_steps - COUNT_TOL:
         counter_steps -= ipi_steps
         if counter_steps >= ipi_steps or counter_steps < 0.0:
             counter_steps = 0.0

@@ -141,6 +141,9 @@ SEG_PEAK, SEG_TTI, SEG_PI, SEG_PCR, SEG_PH, SEG_H2PO4, SEG_TPEAK = range(len(SEG
 NSEG = len(SEG_FIELDS)
 
 FAULT_VARS = ("activation", "lce_m", "pi_mM", "ph", "torque_Nm")
+# A pH outside this open range is not physiology any more: the run stops with a fault.
+PH_FAULT_MIN = 4.0
+PH_FAULT_MAX = 9.0
 
 
 @jit
@@ -374,7 +377,7 @@ def advance_one(
                 X[b, X_PI, m] = pi_new
                 X[b, X_PH, m] = ph_new
                 X[b, X_LIM, m] = lim_new
-                if not (np.isfinite(ph_new) and 4.0 < ph_new < 9.0):
+                if not (np.isfinite(ph_new) and PH_FAULT_MIN < ph_new < PH_FAULT_MAX):
                     _fault(b, Z, k, m, 3)
                     return False
         torque = joint_torque_Nm(ft, p[P_LMA0], p[P_LMA_GAIN], p[P_FMAX_TOTAL])

@@ -17,6 +17,12 @@ from nmrun._jit import jit
 from nmrun.params import MuscleParams
 
 FAC_FORMS = {"van_soest": 0.0, "umberger": 1.0, "none": 2.0}
+# Numerical guards (not physiology):
+# the pennation sine ratio lce_opt sin(pen_opt)/lce is capped below 1 (fibres at 90 deg);
+MAX_PENNATION_SINE = 0.999999
+# the eccentric hyperbola is continued linearly from 95 % of the way to its force asymptote,
+# so the velocity stays finite for any force (van Soest & Bobbert 1993 do the same).
+ECCENTRIC_LINEAR_FROM = 0.95
 # indices into the geometry tuple
 G_LCE_OPT, G_C0, G_FISO_MIN, G_S_PEN, G_L_MT, G_L_SLACK = 0, 1, 2, 3, 4, 5
 G_FAC_FORM, G_FAC_COEF, G_ECC_ASYM, G_ECC_SLOPE, G_Q_MIN = 6, 7, 8, 9, 10
@@ -60,8 +66,8 @@ def force_length(lce_m: float, lce_opt_m: float, c0: float, fiso_min: float) -> 
 def cos_pennation(lce_m: float, s_pen_m: float) -> float:
     """cos(pen) with pen = asin(lce_opt sin(pen_opt) / lce) (eq. 17)."""
     r = s_pen_m / lce_m
-    if r > 0.999999:
-        r = 0.999999
+    if r > MAX_PENNATION_SINE:
+        r = MAX_PENNATION_SINE
     return math.sqrt(1.0 - r * r)
 
 
@@ -101,7 +107,7 @@ def hill_velocity_norm(
         return brel * (1.0 - (fiso + arel) / (fn + arel))
     c = fiso * (ecc_asym - 1.0) * brel / (ecc_slope * (fiso + arel))
     r = fn / fiso
-    r_sw = ecc_asym - 0.05 * (ecc_asym - 1.0)
+    r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * (ecc_asym - 1.0)
     if r < r_sw:
         return c * ((ecc_asym - 1.0) / (ecc_asym - r) - 1.0)
     u_sw = c * ((ecc_asym - 1.0) / (ecc_asym - r_sw) - 1.0)
@@ -141,8 +147,8 @@ def ce_rate_slope_force(
     lce_opt = g[G_LCE_OPT]
     inv_l = 1.0 / lce_m
     r = g[G_S_PEN] * inv_l
-    if r > 0.999999:
-        r = 0.999999
+    if r > MAX_PENNATION_SINE:
+        r = MAX_PENNATION_SINE
     cp = math.sqrt(1.0 - r * r)
     inv_cp = 1.0 / cp
     sel = g[G_L_MT] - lce_m * cp - g[G_L_SLACK]
@@ -175,7 +181,7 @@ def ce_rate_slope_force(
         am1 = asym - 1.0
         c = fiso * am1 * brel / (slopef * (fiso + arel))
         rr = fn / fiso
-        r_sw = asym - 0.05 * am1
+        r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * am1
         if rr < r_sw:
             inv_g = 1.0 / (asym - rr)
             v = c * (am1 * inv_g - 1.0)
