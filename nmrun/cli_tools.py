@@ -1,3 +1,1008 @@
-"""Sub-commands registered on `nmrun.cli.app` (placeholder: filled by its issue)."""
+"""Researcher tools on the command line: ``plot``, ``params``, ``protocols``, ``export``.
+
+Registered on :data:`nmrun.cli.app` (this module is imported at the end of
+``nmrun/cli.py``). Heavy imports (matplotlib, h5py readers) happen inside the
+commands so that ``nmrun --help`` stays fast.
+"""
 
 from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from nmrun.cli import _jsonable, app, fail
+from nmrun.config import InputError
+
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print nothing on success.")]
+ForceOpt = Annotated[
+    bool, typer.Option("--force", help="Overwrite existing output files.")
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout instead.")]
+
+
+def _console() -> Any:
+    from rich.console import Console
+
+    return Console(soft_wrap=False, highlight=False)
+
+
+def escape(text: str) -> str:
+    """Text with rich markup escaped ("[choice]" in a YAML comment stays literal)."""
+    from rich.markup import escape as _escape
+
+    return _escape(text)
+
+
+def _table(title: str | None, columns: Sequence[tuple[str, str] | tuple[str, str, int]]) -> Any:
+    """A rich table whose cells are taken literally; ``columns`` are ``(header, justify)``
+    or ``(header, justify, min_width)`` (a column that must not wrap, e.g. dotted paths)."""
+    from rich.table import Table
+
+    class LiteralTable(Table):
+        def add_row(self, *cells: Any, **kw: Any) -> None:
+            super().add_row(*(escape(c) if isinstance(c, str) else c for c in cells), **kw)
+
+    t = LiteralTable(title=escape(title) if title else None, title_justify="left",
+                     header_style="bold", box=None, pad_edge=False)
+    for header, justify, *width in columns:
+        if width:
+            t.add_column(escape(header), justify=justify, min_width=width[0],  # type: ignore[arg-type]
+                         no_wrap=True)
+        else:
+            t.add_column(escape(header), justify=justify)  # type: ignore[arg-type]
+    return t
+
+
+# =============================================================================== plot
+
+
+@app.command()
+def plot(
+    results: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Results files (HDF5) of kind simulation, validation or sweep. Several "
+            "simulation files overlay on the same figures (one line per file).",
+            show_default=False,
+        ),
+    ],
+    out_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--out-dir",
+            "-o",
+            help="Directory for the PNGs (created if missing). Default: <stem>_plots/ beside "
+            "the first file.",
+            show_default=False,
+        ),
+    ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Overwrite existing PNGs in the output directory.")
+    ] = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Draw figures (PNG, 150 dpi) of results files: simulations, validations, sweeps.
+
+    Simulation: torque/target/excitation, metabolites (Pi, PCr, pH, H2PO4), fatigue per
+    contraction (>= 2 contractions), selected motor units (with --save-units), and the
+    torque-frequency curve (>= 3 stimulate contractions). Validation: a forest plot of
+    the checks. Sweep: one bar chart of sensitivity indices per metric.
+    """
+    from nmrun.plotting import plot_files
+
+    try:
+        written = plot_files(results, out_dir, force=force)
+    except InputError as exc:
+        fail(str(exc))
+        return
+    if quiet:
+        return
+    where = written[0][0].parent if written else out_dir
+    n = len(results)
+    typer.echo(
+        f"nmrun plot: {len(written)} figures from {n} file{'s' if n != 1 else ''} in {where}"
+    )
+    width = max((len(p.name) for p, _ in written), default=0)
+    for p, desc in written:
+        typer.echo(f"  {p.name:<{width}}  {desc}")
+
+
+# =============================================================================== params
+
+params_app = typer.Typer(
+    help="Inspect parameter sets: show (with sources and units), diff, schema.",
+    no_args_is_help=True,
+)
+app.add_typer(params_app, name="params")
+
+# longest suffix first; matched against the leaf field name
+UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
+    ("_mM_per_s_per_pH", "mM/s/pH"),
+    ("_mM_per_s", "mM/s"),
+    ("_mM_per_pH", "mM/pH"),
+    ("_per_mM", "1/mM"),
+    ("_per_s", "1/s"),
+    ("_mM", "mM"),
+    ("_ms", "ms"),
+    ("_Hz", "Hz"),
+    ("_Nm", "N m"),
+    ("_deg", "deg"),
+    ("_N", "N"),
+    ("_m", "m"),
+    ("_s", "s"),
+)
+
+
+def unit_of(path: str) -> str:
+    """Unit of a parameter from its field-name suffix (``_ms`` -> ms ...); '' if none."""
+    leaf = path.rsplit(".", 1)[-1]
+    for suffix, unit in UNIT_SUFFIXES:
+        if leaf.endswith(suffix):
+            return unit
+    if leaf == "ph_rest" or leaf.startswith("pk_") or leaf.endswith("_pk"):
+        return "pH"
+    return ""
+
+
+def flatten(data: Any, prefix: str = "") -> list[tuple[str, Any]]:
+    """Nested mappings as ``(dotted.path, leaf value)`` in document order."""
+    out: list[tuple[str, Any]] = []
+    if isinstance(data, dict):
+        for k, v in data.items():
+            key = f"{prefix}.{k}" if prefix else str(k)
+            if isinstance(v, dict) and v:
+                out.extend(flatten(v, key))
+            else:
+                out.append((key, v))
+    else:
+        out.append((prefix, data))
+    return out
+
+
+def format_value(v: Any) -> str:
+    if isinstance(v, _Absent):
+        return "(absent)"
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+_KEY_RE = re.compile(r"^(?P<indent> *)(?P<key>[A-Za-z_][A-Za-z0-9_]*)\s*:(?P<rest>.*)$")
+
+
+def _split_comment(text: str) -> tuple[str, str | None, int]:
+    """``value  # comment`` -> (value, comment, column of '#' in ``text``; -1 if none)."""
+    quote: str | None = None
+    for i, ch in enumerate(text):
+        if quote:
+            if ch == quote:
+                quote = None
+        elif ch in "'\"":
+            quote = ch
+        elif ch == "#" and (i == 0 or text[i - 1] in " \t"):
+            return text[:i].strip(), text[i + 1 :].strip(), i
+    return text.strip(), None, -1
+
+
+@dataclass
+class YamlEntry:
+    line: int  # 1-based
+    comment: str
+    inline: bool  # the key has a value on its own line (scalar or flow mapping)
+
+
+def yaml_entries(path: Path) -> dict[str, YamlEntry]:
+    """Every ``key:`` line of a block-style YAML file by dotted path, with its comment.
+
+    A comment-only line right after a commented key line, indented deeper than that
+    key, continues its comment.
+    """
+    entries: dict[str, YamlEntry] = {}
+    stack: list[tuple[int, str]] = []
+    last: tuple[str, int] | None = None  # (path, indent) of the previous commented key line
+    for n, raw in enumerate(path.read_text().splitlines(), start=1):
+        stripped = raw.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            col = raw.index("#")
+            if last is not None and col > last[1]:
+                e = entries[last[0]]
+                e.comment = f"{e.comment} {stripped.lstrip('#').strip()}".strip()
+            continue
+        m = _KEY_RE.match(raw)
+        if not m:
+            last = None
+            continue
+        indent = len(m["indent"])
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        dotted = ".".join([k for _, k in stack] + [m["key"]])
+        value, comment, _col = _split_comment(m["rest"])
+        entries[dotted] = YamlEntry(n, comment or "", bool(value))
+        last = (dotted, indent) if comment is not None else None
+        if not value:
+            stack.append((indent, m["key"]))
+    return entries
+
+
+def extends_chain(path: Path) -> list[Path]:
+    """``path`` and the files it extends, child first."""
+    import yaml
+
+    chain: list[Path] = []
+    p: Path | None = path.resolve()
+    while p is not None and p not in chain:
+        chain.append(p)
+        try:
+            data = yaml.safe_load(p.read_text()) or {}
+        except (OSError, yaml.YAMLError):
+            break
+        parent = data.get("extends") if isinstance(data, dict) else None
+        p = (p.parent / parent).resolve() if isinstance(parent, str) else None
+        if p is not None and not p.is_file():
+            break
+    return chain
+
+
+def _ancestors(dotted: str) -> list[str]:
+    parts = dotted.split(".")
+    return [".".join(parts[:i]) for i in range(len(parts) - 1, 0, -1)]
+
+
+def parameter_sources(
+    chain: Sequence[Path], paths: Iterable[str], set_paths: Iterable[str] = ()
+) -> dict[str, tuple[str, str]]:
+    """``path -> (file name, comment)``: the file of the chain that sets the value (the
+    child wins) and the comment on that key's line there (else on its nearest commented
+    section line in the same file). ``--set`` values and schema defaults are named so."""
+    parsed = [(p, yaml_entries(p)) for p in chain]
+    sets = set(set_paths)
+    out: dict[str, tuple[str, str]] = {}
+    for dotted in paths:
+        if dotted in sets or any(a in sets for a in _ancestors(dotted)):
+            out[dotted] = ("--set", "command-line override")
+            continue
+        found: tuple[str, str] | None = None
+        for file, entries in parsed:
+            owner = None
+            if dotted in entries:
+                owner = dotted
+            else:
+                for a in _ancestors(dotted):
+                    if a in entries and (entries[a].inline or f"{a}.form" in entries):
+                        owner = a
+                        break
+            if owner is None:
+                continue
+            comment = entries[dotted].comment if dotted in entries else ""
+            if not comment:
+                for a in _ancestors(dotted):
+                    if a in entries and entries[a].comment:
+                        comment = entries[a].comment
+                        break
+            found = (file.name, comment)
+            break
+        out[dotted] = found or ("", "schema default")
+    return out
+
+
+# seed Table 6.1 force-weighted averages (printed values)
+TABLE_6_1 = {
+    "fmax_N": ("fmax", "N", 28.06, 26.11),
+    "vmax_lceopt_per_s": ("Vmax", "lce_opt/s", 16.43, 14.84),
+    "t_act_ms": ("t_act", "ms", 43.4, 48.2),
+    "t_deact_ms": ("t_deact", "ms", 70.2, 91.6),
+}
+
+
+def derived_tables(p: Any) -> dict[str, Any]:
+    """Per-unit table (every 10th unit and the last) and the Table 6.1 weighted means."""
+    from nmrun.units import derive_units
+
+    u = derive_units(p)
+    n = u.fmax_N.size
+    picks = sorted({1, n, *range(10, n + 1, 10)})
+    two_type = p.muscle.fiber_types.layout == "two_type"
+    rows = []
+    for m in picks:
+        i = m - 1
+        row = {
+            "unit": m,
+            "recruitment_threshold": float(u.recruitment_threshold[i]),
+            "peak_rate_Hz": float(u.peak_rate_Hz[i]),
+            "fmax_N": float(u.fmax_N[i]),
+            "t_act_ms": float(u.t_act_ms[i]),
+            "t_deact_ms": float(u.t_deact_ms[i]),
+            "vmax_lceopt_per_s": float(u.vmax_lceopt_per_s[i]),
+            "glycolysis_peak_mM_per_s": float(u.glycolysis_peak_mM_per_s[i]),
+        }
+        if two_type:
+            row["fiber_type"] = "I" if bool(u.is_type_I[i]) else "II"
+        rows.append(row)
+    arrays = {
+        "fmax_N": u.fmax_N,
+        "vmax_lceopt_per_s": u.vmax_lceopt_per_s,
+        "t_act_ms": u.t_act_ms,
+        "t_deact_ms": u.t_deact_ms,
+    }
+    means = {
+        key: {
+            "quantity": label,
+            "unit": unit,
+            "model": u.force_weighted_mean(arrays[key]),
+            "table_6_1_young": young,
+            "table_6_1_old": old,
+        }
+        for key, (label, unit, young, old) in TABLE_6_1.items()
+    }
+    return {"n_units": n, "units": rows, "force_weighted_means": means}
+
+
+def _load_params_or_fail(name: str, sets: Sequence[str] = ()) -> tuple[Any, Path]:
+    from nmrun.config import load_params, resolve
+
+    try:
+        path = resolve(name, "configs")
+        return load_params(name, sets), path
+    except InputError as exc:
+        fail(str(exc))
+        raise  # unreachable: fail raises
+
+
+@params_app.command("show")
+def params_show(
+    name: Annotated[
+        str,
+        typer.Argument(help="Parameter set: a shipped name (young, old, ...) or a YAML path."),
+    ] = "young",
+    derived: Annotated[
+        bool,
+        typer.Option(
+            "--derived",
+            help="Also print the per-unit table (every 10th unit and the last) and the "
+            "force-weighted means next to the seed's Table 6.1.",
+        ),
+    ] = False,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option("--set", "-s", help="Override a parameter: dotted.path=value. Repeatable."),
+    ] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Print the resolved parameter set: dotted path, value, unit and source.
+
+    The source is the YAML comment on the key's line in the file that sets the value,
+    following the extends: chain (the child file wins). Long sources are cut to the
+    terminal width; --json prints them in full.
+    """
+    from nmrun.config import parse_set
+
+    sets = set_ or []
+    p, path = _load_params_or_fail(name, sets)
+    flat = flatten(p.model_dump(mode="json"))
+    chain = extends_chain(path)
+    try:
+        set_paths = [".".join(parse_set(s)[0]) for s in sets]
+    except InputError as exc:
+        fail(str(exc))
+        return
+    sources = parameter_sources(chain, [k for k, _ in flat], set_paths)
+    rows = [
+        {
+            "path": k,
+            "value": v,
+            "unit": unit_of(k),
+            "file": sources[k][0],
+            "source": sources[k][1],
+        }
+        for k, v in flat
+    ]
+    extra = derived_tables(p) if derived else None
+    if as_json:
+        payload: dict[str, Any] = {
+            "name": p.name,
+            "files": [str(c) for c in chain],
+            "parameters": rows,
+        }
+        if extra is not None:
+            payload["derived"] = extra
+        typer.echo(json.dumps(_jsonable(payload)))
+        return
+    con = _console()
+    files = " -> ".join(c.name for c in chain)
+    pw = max(len(k) for k, _ in flat)
+    cols: list[Any] = [("path", "left", pw), ("value", "right", 7), ("unit", "left", 7)]
+    if len(chain) > 1 or sets:
+        cols.append(("file", "left", 10))
+    cols.append(("source", "left"))
+    t = _table(f"parameter set {p.name} ({files}): {p.description}", cols)
+    # one line per parameter: a source longer than the terminal is cut ("…"; --json has it all)
+    shown = [r for r in rows if r["path"] != "description"]
+    fixed = [pw, max(7, *(len(format_value(r["value"])) for r in shown)), 7]
+    if len(chain) > 1 or sets:
+        fixed.append(max(10, *(len(r["file"]) for r in shown)))
+    room = con.width - sum(fixed) - 2 * len(fixed) - 1
+    if room >= 40:  # else (a narrow terminal) the sources wrap
+        src = t.columns[-1]
+        src.no_wrap, src.overflow, src.max_width = True, "ellipsis", room
+    for col, w in zip(t.columns, fixed, strict=False):
+        col.min_width = w
+    for r in rows:
+        if r["path"] == "description":
+            continue
+        cells = [r["path"], format_value(r["value"]), r["unit"]]
+        if len(chain) > 1 or sets:
+            cells.append(r["file"])
+        cells.append(r["source"])
+        t.add_row(*cells)
+    con.print(t)
+    if extra is not None:
+        _print_derived(con, p.name, extra)
+
+
+def _print_derived(con: Any, name: str, extra: dict[str, Any]) -> None:
+    rows = extra["units"]
+    two_type = "fiber_type" in rows[0]
+    cols = [("unit", "right")]
+    if two_type:
+        cols.append(("type", "left"))
+    cols += [
+        ("RT", "right"),
+        ("PFR Hz", "right"),
+        ("fmax N", "right"),
+        ("t_act ms", "right"),
+        ("t_deact ms", "right"),
+        ("Vmax lce_opt/s", "right"),
+        ("L0 mM/s", "right"),
+    ]
+    con.print()
+    t = _table(f"derived per-unit properties of {name} ({extra['n_units']} units)", cols)
+    for r in rows:
+        cells = [str(r["unit"])]
+        if two_type:
+            cells.append(r["fiber_type"])
+        cells += [
+            f"{r['recruitment_threshold']:.2f}",
+            f"{r['peak_rate_Hz']:.2f}",
+            f"{r['fmax_N']:.3f}",
+            f"{r['t_act_ms']:.1f}",
+            f"{r['t_deact_ms']:.1f}",
+            f"{r['vmax_lceopt_per_s']:.2f}",
+            f"{r['glycolysis_peak_mM_per_s']:.3f}",
+        ]
+        t.add_row(*cells)
+    con.print(t)
+    con.print()
+    t = _table(
+        "force-weighted means (seed Table 6.1, 'Weighted Average')",
+        [
+            ("quantity", "left"),
+            ("unit", "left"),
+            (name, "right"),
+            ("Table 6.1 Young", "right"),
+            ("Table 6.1 Old", "right"),
+        ],
+    )
+    for m in extra["force_weighted_means"].values():
+        t.add_row(
+            m["quantity"],
+            m["unit"],
+            f"{m['model']:.2f}",
+            f"{m['table_6_1_young']:.2f}",
+            f"{m['table_6_1_old']:.2f}",
+        )
+    con.print(t)
+
+
+def params_difference(a: Any, b: Any) -> list[tuple[str, Any, Any]]:
+    """Every dotted path whose value differs between two parameter sets (A's order first)."""
+    fa = dict(flatten(a.model_dump(mode="json")))
+    fb = dict(flatten(b.model_dump(mode="json")))
+    keys = list(fa) + [k for k in fb if k not in fa]
+    out = []
+    for k in keys:
+        va, vb = fa.get(k, ABSENT), fb.get(k, ABSENT)
+        if va != vb:
+            out.append((k, va, vb))
+    return out
+
+
+class _Absent:
+    """A path that one of two parameter sets does not have (e.g. another pi_rise form)."""
+
+    def __repr__(self) -> str:
+        return "(absent)"
+
+
+ABSENT: Any = _Absent()
+
+
+@params_app.command("diff")
+def params_diff(
+    a: Annotated[str, typer.Argument(help="First parameter set (shipped name or YAML path).")],
+    b: Annotated[str, typer.Argument(help="Second parameter set (shipped name or YAML path).")],
+    as_json: JsonOpt = False,
+) -> None:
+    """List every value that differs between two resolved parameter sets."""
+    pa, _ = _load_params_or_fail(a)
+    pb, _ = _load_params_or_fail(b)
+    diff = params_difference(pa, pb)
+    if as_json:
+        payload = {
+            "a": pa.name,
+            "b": pb.name,
+            "differences": [
+                {"path": k, "a": None if va is ABSENT else va, "b": None if vb is ABSENT else vb,
+                 "unit": unit_of(k), "in_a": va is not ABSENT, "in_b": vb is not ABSENT}
+                for k, va, vb in diff
+            ],
+        }
+        typer.echo(json.dumps(_jsonable(payload)))
+        return
+    con = _console()
+    if not diff:
+        typer.echo(f"{pa.name} and {pb.name}: no differences")
+        return
+
+    def named(p: Any, arg: str) -> str:
+        return p.name if arg == p.name else f"{p.name} ({arg})"
+
+    t = _table(
+        f"{len(diff)} differences: {named(pa, a)} vs {named(pb, b)}",
+        [("path", "left", max(len(k) for k, _, _ in diff)), (pa.name, "right"),
+         (pb.name, "right"), ("unit", "left", 7)],
+    )
+    for k, va, vb in diff:
+        t.add_row(k, format_value(va), format_value(vb), unit_of(k))
+    con.print(t)
+
+
+@params_app.command("schema")
+def params_schema() -> None:
+    """Print the JSON schema of a parameter set (nmrun.params.Params)."""
+    from nmrun.params import Params
+
+    typer.echo(json.dumps(Params.model_json_schema(), indent=2))
+
+
+# =============================================================================== protocols
+
+protocols_app = typer.Typer(
+    help="The shipped protocols: list them, show one (steps, timing, preview).",
+    no_args_is_help=True,
+)
+app.add_typer(protocols_app, name="protocols")
+
+
+@dataclass
+class FlatStep:
+    index: int  # 1-based
+    kind: str
+    start_s: float
+    end_s: float
+    v0: float  # drive at the start, in `unit`
+    v1: float  # drive at the end
+    unit: str  # "% of max", "N m", "S", "Hz" or "" for rest
+    contraction: int  # 1-based, 0 for rest
+
+    @property
+    def drive(self) -> str:
+        if self.kind == "rest":
+            return "-"
+        sep = " "
+        if self.unit == "%":
+            rng = f"{self.v0:g}" if self.v0 == self.v1 else f"{self.v0:g} -> {self.v1:g}"
+            return f"{rng} % of max"
+        if self.kind == "excitation":
+            return f"S = {self.v0:g}" if self.v0 == self.v1 else f"S {self.v0:g} -> {self.v1:g}"
+        if self.v0 == self.v1:
+            return f"{self.v0:g}{sep}{self.unit}"
+        return f"{self.v0:g} -> {self.v1:g}{sep}{self.unit}"
+
+
+UNIT_LABELS = {
+    "%": "% of predicted max torque",
+    "N m": "N m (target torque)",
+    "S": "excitation S (0-1)",
+    "Hz": "stimulation frequency (Hz)",
+}
+
+
+def flat_steps(protocol: Any) -> list[FlatStep]:
+    """The protocol's steps (repeats expanded) with start/end times and contractions."""
+    from nmrun.plotting import flatten_steps
+
+    out = []
+    t = 0.0
+    contraction = 0
+    previous_rest = True
+    for i, (kind, s) in enumerate(flatten_steps(protocol.steps), start=1):
+        if kind == "rest":
+            v0 = v1 = 0.0
+            unit = ""
+            previous_rest = True
+        else:
+            if previous_rest:
+                contraction += 1
+            previous_rest = False
+            if kind == "stimulate":
+                v0 = v1 = float(s.frequency_Hz)
+                unit = "Hz"
+            else:
+                v0 = float(s.level)
+                v1 = float(s.level if s.end_level is None else s.end_level)
+                unit = "S" if kind == "excitation" else ("%" if s.unit == "percent_of_max"
+                                                         else "N m")
+        end = t + float(s.duration_s)
+        out.append(FlatStep(i, kind, t, end, v0, v1, unit, 0 if kind == "rest" else contraction))
+        t = end
+    return out
+
+
+def drive_scale(steps: Sequence[FlatStep]) -> tuple[str, dict[str, float]]:
+    """(y label, per-unit divisor): one drive unit is shown as is, mixed ones relative."""
+    units = {s.unit for s in steps if s.kind != "rest"}
+    if len(units) <= 1:
+        unit = next(iter(units), "")
+        return UNIT_LABELS.get(unit, "drive"), {unit: 1.0}
+    tops = {u: max(max(s.v0, s.v1) for s in steps if s.unit == u) or 1.0 for u in units}
+    return "relative drive (each kind scaled to its maximum)", tops
+
+
+def drive_curve(steps: Sequence[FlatStep]) -> tuple[list[float], list[float], str]:
+    """(times, values, y label) of the drive: a polyline through every step's ends."""
+    label, scale = drive_scale(steps)
+    ts: list[float] = []
+    vs: list[float] = []
+    for s in steps:
+        d = scale.get(s.unit, 1.0) if s.kind != "rest" else 1.0
+        ts += [s.start_s, s.end_s]
+        vs += [s.v0 / d, s.v1 / d]
+    return ts, vs, label
+
+
+def ascii_preview(steps: Sequence[FlatStep], width: int = 60, height: int = 8) -> list[str]:
+    """A small bar chart of the drive over time: one column per 1/width of the duration,
+    each the highest drive in its time bin."""
+    label, scale = drive_scale(steps)
+    total = steps[-1].end_s if steps else 0.0
+    cols = [0.0] * width
+    for c in range(width):
+        a, b = total * c / width, total * (c + 1) / width
+        best = 0.0
+        for s in steps:
+            if s.kind == "rest" or s.end_s <= a or s.start_s >= b:
+                continue
+            d = scale.get(s.unit, 1.0)
+            span = s.end_s - s.start_s
+
+            def at(t: float, s: FlatStep = s, span: float = span) -> float:
+                return s.v0 + (s.v1 - s.v0) * (t - s.start_s) / span if span > 0 else s.v0
+
+            best = max(best, at(max(a, s.start_s)) / d, at(min(b, s.end_s)) / d)
+        cols[c] = best
+    vmax = max(cols) if cols else 0.0
+    relative = len(scale) > 1
+    top = f"{vmax:g}" if not relative else f"{vmax:.2g}"
+    mid = f"{vmax / 2:g}" if not relative else f"{vmax / 2:.2g}"
+    lw = max(len(top), len(mid), 1)
+    lines = [f"{'':>{lw}}  {label}"]
+    for r in range(height, 0, -1):
+        thr = (r - 0.5) / height * vmax
+        row = "".join(
+            "#" if vmax > 0 and v >= thr else ("." if r == 1 and v > 0 else " ") for v in cols
+        )
+        ylab = top if r == height else (mid if r == (height + 1) // 2 else "")
+        lines.append(f"{ylab:>{lw}} |{row}")
+    lines.append(f"{'0':>{lw}} +{'-' * width}")
+    left, right = "0", f"{total:g} s"
+    lines.append(f"{'':>{lw}}  {left}{right:>{width - len(left)}}")
+    return lines
+
+
+def _protocol_or_fail(name: str) -> tuple[Any, Path]:
+    from nmrun.config import resolve
+    from nmrun.protocol import load_protocol
+
+    try:
+        return load_protocol(name), resolve(name, "protocols")
+    except InputError as exc:
+        fail(str(exc))
+        raise
+
+
+@protocols_app.command("list")
+def protocols_list(as_json: JsonOpt = False) -> None:
+    """List the shipped protocols: name, duration (s), contractions, description."""
+    from nmrun.config import data_dir
+
+    rows = []
+    for path in sorted(data_dir("protocols").glob("*.yaml")):
+        pr, _ = _protocol_or_fail(str(path))
+        steps = flat_steps(pr)
+        rows.append(
+            {
+                "name": pr.name,
+                "duration_s": steps[-1].end_s if steps else 0.0,
+                "n_contractions": max((s.contraction for s in steps), default=0),
+                "description": pr.description,
+                "file": path.name,
+            }
+        )
+    if as_json:
+        typer.echo(json.dumps(rows))
+        return
+    t = _table(
+        f"shipped protocols ({data_dir('protocols')})",
+        [("name", "left"), ("duration s", "right"), ("contractions", "right"),
+         ("description", "left")],
+    )
+    for r in rows:
+        t.add_row(r["name"], f"{r['duration_s']:g}", str(r["n_contractions"]), r["description"])
+    _console().print(t)
+
+
+@protocols_app.command("show")
+def protocols_show(
+    name: Annotated[str, typer.Argument(help="Protocol: a shipped name or a YAML path.")],
+    png: Annotated[
+        Path | None,
+        typer.Option("--png", help="Also write a PNG preview of the drive over time (150 dpi).",
+                     show_default=False),
+    ] = None,
+    width: Annotated[
+        int, typer.Option("--width", min=10, max=400, help="Columns of the ASCII preview.")
+    ] = 60,
+    max_rows: Annotated[
+        int, typer.Option("--max-rows", min=1, help="Print at most this many flattened steps.")
+    ] = 200,
+    force: ForceOpt = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="Print nothing (use with --png).")
+    ] = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Show a protocol: its steps flattened with start/end times (s), the total duration,
+    and an ASCII preview of the target/drive over time."""
+    pr, path = _protocol_or_fail(name)
+    steps = flat_steps(pr)
+    total = steps[-1].end_s if steps else 0.0
+    n_contr = max((s.contraction for s in steps), default=0)
+    if png is not None:
+        if png.exists() and not force:
+            fail(f"{png}: already exists; use --force to overwrite")
+        if not png.parent.is_dir():
+            fail(f"{png}: output directory {png.parent} does not exist")
+        from nmrun.plotting import protocol_figure, save_figure
+
+        ts, vs, label = drive_curve(steps)
+        spans = [(s.start_s, s.end_s) for s in steps if s.kind != "rest"]
+        title = f"protocol {pr.name}: {pr.description}" if pr.description else pr.name
+        import numpy as np
+
+        save_figure(protocol_figure(np.array(ts), np.array(vs), label, title, spans), png)
+    if quiet:
+        return
+    if as_json:
+        payload = {
+            "name": pr.name,
+            "file": str(path),
+            "description": pr.description,
+            "duration_s": total,
+            "n_contractions": n_contr,
+            "dt_s": pr.dt_s,
+            "period_s": pr.period_s,
+            "steps": [
+                {"step": s.index, "kind": s.kind, "start_s": s.start_s, "end_s": s.end_s,
+                 "drive": s.drive, "contraction": s.contraction or None}
+                for s in steps
+            ],
+        }
+        if png is not None:
+            payload["png"] = str(png)
+        typer.echo(json.dumps(payload))
+        return
+    con = _console()
+    typer.echo(f"protocol {pr.name} ({path.name}): {pr.description}")
+    typer.echo(
+        f"  total {total:g} s, {len(steps)} steps, {n_contr} contraction"
+        f"{'s' if n_contr != 1 else ''}; dt {pr.dt_s * 1e3:g} ms, output every "
+        f"{pr.period_s * 1e3:g} ms"
+    )
+    t = _table(
+        None,
+        [("#", "right"), ("step", "left"), ("start s", "right"), ("end s", "right"),
+         ("duration s", "right"), ("drive", "left"), ("contraction", "right")],
+    )
+    for s in steps[:max_rows]:
+        t.add_row(str(s.index), s.kind, f"{s.start_s:g}", f"{s.end_s:g}",
+                  f"{s.end_s - s.start_s:g}", s.drive, str(s.contraction or ""))
+    con.print(t)
+    if len(steps) > max_rows:
+        typer.echo(f"  ... {len(steps) - max_rows} more steps (--max-rows)")
+    typer.echo("\n".join(ascii_preview(steps, width=width)))
+    if png is not None:
+        typer.echo(f"  written {png}")
+
+
+# =============================================================================== export
+
+
+def _num(v: Any) -> str:
+    if isinstance(v, int | bool):
+        return str(int(v))
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if not math.isfinite(f):
+        return ""
+    if f.is_integer() and abs(f) < 1e15:
+        return str(int(f))
+    return format(f, ".10g")
+
+
+def _write_csv(path: Path, header: list[str], rows: Iterable[Sequence[Any]]) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            w.writerows(rows)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+CONTRACTION_ORDER = (
+    "start_s",
+    "duration_s",
+    "peak_torque_Nm",
+    "time_of_peak_s",
+    "tti_Nms",
+    "peak_pct_of_first",
+    "tti_pct",
+    "end_pi_mM",
+    "end_pcr_mM",
+    "end_ph",
+    "end_h2po4_mM",
+)
+
+
+def _ordered(names: Iterable[str], preferred: Sequence[str]) -> list[str]:
+    names = list(names)
+    return [n for n in preferred if n in names] + sorted(n for n in names if n not in preferred)
+
+
+def export_csv(result: Path, out_dir: Path, force: bool) -> list[tuple[Path, int, int]]:
+    """Write timeseries.csv, summary.csv and contractions.csv; (path, rows, columns)."""
+    import h5py
+    import numpy as np
+
+    from nmrun.kernel import SERIES
+    from nmrun.plotting import read_kind
+
+    kind = read_kind(result)
+    if kind != "simulation":
+        raise InputError(f"{result}: export --csv needs a simulation result (this is {kind!r})")
+    names = ("timeseries.csv", "summary.csv", "contractions.csv")
+    targets = [out_dir / n for n in names]
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"{out_dir}: exists and is not a directory")
+    if not force:
+        for t in targets:
+            if t.exists():
+                raise InputError(f"{t}: already exists; use --force to overwrite")
+
+    def units(ds: Any) -> str:
+        u = ds.attrs.get("units", "")
+        return u.decode() if isinstance(u, bytes) else str(u)
+
+    try:
+        with h5py.File(result, "r") as f:
+            ts = f.get("timeseries")
+            sm = f.get("summary")
+            if not isinstance(ts, h5py.Group) or "time_s" not in ts or not isinstance(
+                sm, h5py.Group
+            ):
+                raise InputError(f"{result}: incomplete simulation result (/timeseries, /summary)")
+            time = np.asarray(ts["time_s"][()], dtype=float)
+            cols = ["time_s"] + [
+                n
+                for n in _ordered(ts.keys(), [s[0] for s in SERIES])
+                if n != "time_s"
+                and isinstance(ts[n], h5py.Dataset)
+                and ts[n].shape == time.shape
+            ]
+            header = [f"{n} [{units(ts[n]) or '1'}]" for n in cols]
+            data = [np.asarray(ts[n][()]) for n in cols]
+            summary = [
+                (k, float(v[()]), units(v))
+                for k, v in sm.items()
+                if isinstance(v, h5py.Dataset) and v.shape == ()
+            ]
+            cg = sm.get("contractions")
+            c_cols: list[str] = []
+            c_data: list[Any] = []
+            c_header: list[str] = []
+            if isinstance(cg, h5py.Group):
+                nc = cg["contraction"].shape[0] if "contraction" in cg else None
+                c_cols = ["contraction"] if nc is not None else []
+                c_cols += [
+                    n
+                    for n in _ordered(cg.keys(), CONTRACTION_ORDER)
+                    if n != "contraction" and isinstance(cg[n], h5py.Dataset)
+                    and cg[n].ndim == 1 and (nc is None or cg[n].shape[0] == nc)
+                ]
+                c_header = [
+                    n if n == "contraction" else f"{n} [{units(cg[n]) or '1'}]" for n in c_cols
+                ]
+                c_data = [np.asarray(cg[n][()]) for n in c_cols]
+    except InputError:
+        raise
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError, IndexError) as exc:
+        raise InputError(f"{result}: cannot read simulation result ({exc})") from None
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{out_dir}: cannot create directory ({exc.strerror})") from None
+    n_rows = time.size
+    _write_csv(targets[0], header, ([_num(c[i]) for c in data] for i in range(n_rows)))
+    _write_csv(targets[1], ["name", "value", "units"], ([k, _num(v), u] for k, v, u in summary))
+    nc_rows = c_data[0].shape[0] if c_data else 0
+    _write_csv(targets[2], c_header, ([_num(c[i]) for c in c_data] for i in range(nc_rows)))
+    return [
+        (targets[0], n_rows, len(header)),
+        (targets[1], len(summary), 3),
+        (targets[2], nc_rows, len(c_header)),
+    ]
+
+
+@app.command()
+def export(
+    result: Annotated[
+        Path, typer.Argument(help="A simulation results file (HDF5).", show_default=False)
+    ],
+    csv_dir: Annotated[
+        Path,
+        typer.Option(
+            "--csv",
+            help="Directory to write timeseries.csv, summary.csv and contractions.csv into "
+            "(created if missing).",
+            show_default=False,
+        ),
+    ],
+    force: Annotated[
+        bool, typer.Option("--force", help="Overwrite existing CSV files in the directory.")
+    ] = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Export a simulation result to CSV: time series (headers carry units), the scalar
+    summary (name, value, units) and the per-contraction table."""
+    try:
+        written = export_csv(result, csv_dir, force)
+    except InputError as exc:
+        fail(str(exc))
+        return
+    if quiet:
+        return
+    typer.echo(f"nmrun export: {result} -> {csv_dir}")
+    for path, rows, cols in written:
+        typer.echo(f"  {path.name:<17} {rows} rows x {cols} columns")
