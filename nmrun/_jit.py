@@ -6,7 +6,8 @@
 * ``cache=True`` into a directory keyed by a hash of nmrun's own source files.
   Numba checks only the timestamp of the file that defines a function, not of the
   functions it calls, so after an edit of, say, ``muscle.py`` the cached kernel would
-  silently run the old muscle. Keying the cache on all sources rules that out.
+  silently run the old muscle. Keying the cache on the sources of every module with
+  jitted code (``JIT_MODULES``) rules that out.
   The directory is ``$NUMBA_CACHE_DIR`` (or ``~/.cache/nmrun/numba``) / ``<hash>``.
 """
 
@@ -21,10 +22,17 @@ import numba
 _PKG = Path(__file__).resolve().parent
 
 
+# The modules whose numba functions end up inside the kernels (or define their constants).
+JIT_MODULES = (
+    "_jit.py", "activation.py", "controller.py", "fatigue.py", "joint.py", "kernel.py",
+    "metabolism.py", "motor_pool.py", "muscle.py", "protocol.py", "reference.py",
+)
+
+
 def source_hash() -> str:
-    """Hash of every Python source file of the package (16 hex digits)."""
+    """Hash of the source of every module with jitted code (16 hex digits)."""
     h = hashlib.sha256()
-    for path in sorted(_PKG.glob("*.py")):
+    for path in (_PKG / name for name in JIT_MODULES):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
