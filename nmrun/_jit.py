@@ -45,13 +45,11 @@ def cache_dir() -> Path:
     return Path(base) / source_hash()
 
 
-_previous_cache_dir = numba.config.CACHE_DIR
+# Set for the whole process: numba picks the directory when a function is decorated, and
+# nmrun's modules (reference.py among them) may be imported at any time. Other libraries'
+# cached functions decorated later in the same process cache there too (harmlessly: numba
+# keys every entry by its source path).
 numba.config.CACHE_DIR = str(cache_dir())
-
-
-def restore_cache_dir() -> None:
-    """Give numba back the cache directory it had (called once nmrun is imported)."""
-    numba.config.CACHE_DIR = _previous_cache_dir
 
 
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")

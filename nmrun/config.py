@@ -39,11 +39,13 @@ def resolve(name_or_path: str | Path, kind: str) -> Path:
     ``--params old`` is the shipped ``old.yaml`` (from any directory); anything with a
     directory part (``./old.yaml``, ``my/old.yaml``) is a path and must exist.
     """
-    p = Path(name_or_path).expanduser()
+    text = str(name_or_path)
+    p = Path(text).expanduser()
     if p.is_file():
         return p
     shipped = data_dir(kind)
-    if p.parent == Path("."):
+    bare = not any(sep in text for sep in ("/", "\\")) and not text.startswith("~")
+    if bare:
         for cand in (shipped / p.name, shipped / f"{p.name}.yaml"):
             if cand.is_file():
                 return cand

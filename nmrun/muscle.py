@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import brentq
 
 from nmrun._jit import jit
 from nmrun.params import MuscleParams
@@ -236,6 +235,8 @@ def unit_tendon_force_N(lce_m: float, ksee: float, g) -> float:
 
 def equilibrium_lce_m(fmax_N: float, ksee: float, q: float, g: tuple[float, ...]) -> float:
     """CE length at which SEE and CE forces balance at constant activation q (isometric rest)."""
+    from scipy.optimize import brentq  # imported here: scipy.optimize costs 0.2 s at start-up
+
     s_pen, l_mt, l_slack = g[G_S_PEN], g[G_L_MT], g[G_L_SLACK]
     free_len = l_mt - l_slack
     hi = math.sqrt(free_len**2 + s_pen**2)  # sel = 0 here
