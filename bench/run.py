@@ -4,7 +4,7 @@
     python bench/run.py --quick    # smaller batches and fewer repeats
 
 Prints a table and writes bench/results.json. Plain Python timing
-(time.perf_counter), memory from resource.getrusage of child processes.
+(time.perf_counter); memory as the peak RSS (VmHWM) of fresh child processes.
 Targets (issue 5) are reported next to each number; nothing here is a test.
 """
 
@@ -14,7 +14,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -55,28 +54,39 @@ def machine() -> dict[str, object]:
     }
 
 
-def child(code: str, env: dict[str, str] | None = None) -> tuple[float, int, str]:
-    """Run python code in a fresh process; (wall s, peak RSS kB of that child, stdout)."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+def child(code: str, env: dict[str, str] | None = None) -> tuple[float, str]:
+    """Run python code in a fresh process; (wall s, stdout)."""
     t0 = time.perf_counter()
     proc = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True,
         env=dict(os.environ, **(env or {})), check=True,
     )
-    wall = time.perf_counter() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return wall, max(after, before), proc.stdout
+    return time.perf_counter() - t0, proc.stdout
 
 
 def rss_of_command(args: list[str], cwd: Path) -> tuple[float, float]:
-    """Wall time and peak RSS (MB) of one command in a fresh child (wait4 rusage)."""
+    """Wall time and peak RSS (MB) of ``python -m nmrun ARGS`` in a fresh process.
+
+    The peak is the child's own VmHWM, read at its exit: getrusage/wait4 would report
+    the larger of the child and of this (forked) benchmark process.
+    """
+    code = (
+        "import runpy, sys\n"
+        f"sys.argv = ['nmrun', *{args!r}]\n"
+        "try:\n"
+        "    runpy.run_module('nmrun', run_name='__main__', alter_sys=True)\n"
+        "except SystemExit as e:\n"
+        "    assert not e.code, e.code\n"
+        "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0]\n"
+        "print('VMHWM', int(hwm.split()[1]))\n"
+    )
     t0 = time.perf_counter()
-    proc = subprocess.Popen(args, cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _pid, status, usage = os.wait4(proc.pid, 0)
+    proc = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    if status != 0:
-        raise RuntimeError(f"{args} failed: {proc.stderr.read().decode() if proc.stderr else ''}")
-    return wall, usage.ru_maxrss / 1024.0
+    if proc.returncode != 0:
+        raise RuntimeError(f"{args} failed: {proc.stderr}")
+    kb = int(proc.stdout.split("VMHWM")[-1].split()[0])
+    return wall, kb / 1024.0
 
 
 def bench_jit() -> dict[str, float]:
@@ -89,8 +99,8 @@ def bench_jit() -> dict[str, float]:
     )
     with tempfile.TemporaryDirectory() as cache:
         env = {"NUMBA_CACHE_DIR": cache}
-        _w, _r, cold = child(code, env)
-        _w, _r, warm = child(code, env)
+        _w, cold = child(code, env)
+        _w, warm = child(code, env)
     return {"cold_compile_s": float(cold), "warm_cache_load_s": float(warm)}
 
 
@@ -125,11 +135,13 @@ def bench_batch(sizes: list[int]) -> list[dict[str, float]]:
 def bench_memory() -> dict[str, float]:
     with tempfile.TemporaryDirectory() as d:
         cwd = Path(d)
-        base = [sys.executable, "-m", "nmrun", "simulate", "-q"]
+        base = ["simulate", "-q"]
+        rss_of_command([*base, "--out", "warm.h5"], cwd)  # make sure the cache is warm
         wall, rss = rss_of_command([*base, "--out", "a.h5"], cwd)
         wall_u, rss_u = rss_of_command([*base, "--save-units", "--out", "b.h5"], cwd)
-        wall_h, rss_h = rss_of_command([sys.executable, "-m", "nmrun", "--version"], cwd)
+        wall_h, rss_h = rss_of_command(["--version"], cwd)
     return {
+        "cli_version_rss_MB": rss_h,
         "simulate_rss_MB": rss, "simulate_wall_s": wall,
         "simulate_save_units_rss_MB": rss_u, "simulate_save_units_wall_s": wall_u,
         "cli_startup_wall_s": wall_h,
@@ -244,6 +256,7 @@ def print_table(r: dict) -> None:
         ("peak RSS, nmrun simulate --save-units", f"{mem['simulate_save_units_rss_MB']:.0f} MB",
          ""),
         ("nmrun --version wall (import cost)", f"{mem['cli_startup_wall_s']:.2f} s", ""),
+        ("peak RSS, nmrun --version (imports only)", f"{mem['cli_version_rss_MB']:.0f} MB", ""),
         ("fast kernel vs Radau reference, max |dT|",
          f"{r['accuracy']['fast_vs_reference_max_pct_mvc']:.3f} % MVC", "<= 1 %"),
         ("dt 1 ms vs 0.1 ms (12 s MVC), max |dT|",

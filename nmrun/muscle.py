@@ -215,9 +215,10 @@ def ce_step_force(
 ) -> tuple[float, float]:
     """:func:`ce_step` plus the SEE force at the new length, to first order in the step.
 
-    ``fsee(lce + d) = fsee(lce) + fsee'(lce) d``: the neglected term, ksee d**2, is below
-    1e-6 fmax for any step the CE takes in 1 ms, and it is not carried in the state (the
-    next step starts from the exact force of the new length).
+    ``fsee(lce + d) = fsee(lce) + fsee'(lce) d``. The neglected term, ksee d**2, is
+    largest at activation onset (measured up to ~6e-4 of the unit's fmax, i.e. < 0.06 %
+    of MVC torque, in one step) and below 1e-7 fmax in a held contraction; it is not
+    carried in the state (the next step starts from the exact force of the new length).
     """
     f0, jac, fsee, dfsee = ce_rate_slope_force(lce_m, q, fmax, arel, brel, ksee, g)
     den = 1.0 - dt_s * jac

@@ -669,3 +669,17 @@ class TestController:
     def test_stays_in_unit_interval(self, gain, s, tc, tt):
         new = excitation_update(s, float(tc), float(tt), self.TMAX, gain, gain, 0.7, DT)
         assert 0.0 <= new <= 1.0
+
+
+def test_every_jitted_module_keys_the_compile_cache():
+    """A jitted module missing from _jit.JIT_MODULES would bring back stale cached kernels."""
+    from pathlib import Path
+
+    from nmrun import _jit
+
+    pkg = Path(_jit.__file__).parent
+    jitted = {
+        p.name for p in pkg.glob("*.py")
+        if "@jit" in p.read_text() or "numba.njit" in p.read_text()
+    }
+    assert jitted <= set(_jit.JIT_MODULES), jitted - set(_jit.JIT_MODULES)
