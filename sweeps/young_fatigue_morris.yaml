@@ -14,8 +14,8 @@ sobol: {N: 64, calc_second_order: false}   # for --method sobol: 64 x (20 + 2) =
 batch_size: 8
 seed: 2012
 parameters:
-  # Step 1: excitation controller (1000/s; 0.7)
-  controller.gain_up_per_s:                  {lower: 750, upper: 1250}
+  # Step 1: excitation controller (calibrated 31.9 /s; 0.7)
+  controller.gain_up_per_s:                  {lower: 22, upper: 42}
   controller.exponent_down:                  {lower: 0.55, upper: 0.85}
   # Step 2: motor-neuron pool (56 Hz; 2 Hz/E; 30-fold; 8 Hz)
   motor_pool.peak_rate_Hz:                   {lower: 42, upper: 70}
