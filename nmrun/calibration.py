@@ -18,7 +18,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 from scipy.optimize import minimize
 
-from nmrun.config import InputError, load_raw, resolve, schema_has_path, validate
+from nmrun.config import InputError, data_dir, load_raw, resolve, schema_has_path, validate
 from nmrun.params import Params
 from nmrun.validation import (
     CheckResult,
@@ -29,12 +29,9 @@ from nmrun.validation import (
     run_all,
 )
 
-_PKG = Path(__file__).resolve().parent
-
 
 def default_spec_path() -> Path:
-    installed = _PKG / "_data" / "validation" / "calibration.yaml"
-    return installed if installed.is_file() else _PKG.parent / "validation" / "calibration.yaml"
+    return data_dir("validation") / "calibration.yaml"
 
 
 class FreeParameter(BaseModel):

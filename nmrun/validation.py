@@ -17,17 +17,14 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from nmrun.config import InputError, load_params, load_raw, validate
+from nmrun.config import InputError, data_dir, load_params, load_raw, validate
 from nmrun.params import Params
 from nmrun.protocol import StimulateStep, _flatten, load_protocol
 from nmrun.simulation import BatchSimulation, Result
 
-_PKG = Path(__file__).resolve().parent
-
 
 def default_targets_path() -> Path:
-    installed = _PKG / "_data" / "validation" / "targets.yaml"
-    return installed if installed.is_file() else _PKG.parent / "validation" / "targets.yaml"
+    return data_dir("validation") / "targets.yaml"
 
 
 class Target(BaseModel):
