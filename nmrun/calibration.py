@@ -229,6 +229,6 @@ def apply_to_yaml(
 
 def calibration_comment(fp: FreeParameter, spec_path: Path, date: str) -> str:
     return (
-        f"free, {fp.lower:g}-{fp.upper:g} {fp.unit} ({fp.source}); "
-        f"calibrated: nmrun calibrate --spec {spec_path.name} {date}"
+        f"free, {fp.lower:g}-{fp.upper:g} {fp.unit}; calibrated: nmrun calibrate "
+        f"({spec_path.parent.name}/{spec_path.name}, {date})"
     )
