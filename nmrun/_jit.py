@@ -53,3 +53,6 @@ numba.config.CACHE_DIR = str(cache_dir())
 
 
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+# For small branch-free per-unit functions in the kernel's hot loop: inlined at numba's IR
+# level, so LLVM sees one loop body and can vectorise it across units (AVX).
+jit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")

@@ -42,7 +42,21 @@ from nmrun.metabolism import (
     proton_efflux_mM_per_s,
 )
 from nmrun.motor_pool import firing_rate_Hz
-from nmrun.muscle import G_Q_MIN, ce_step_force
+from nmrun.muscle import (
+    G_C0,
+    G_ECC_ASYM,
+    G_ECC_SLOPE,
+    G_FAC_COEF,
+    G_FAC_FORM,
+    G_FISO_MIN,
+    G_L_MT,
+    G_L_SLACK,
+    G_LCE_OPT,
+    G_Q_MIN,
+    G_S_PEN,
+    ce_step_vector,
+    velocity_activation_factor,
+)
 from nmrun.protocol import (
     MODE_EXCITATION,
     MODE_REST,
@@ -267,6 +281,18 @@ def advance_one(
     n_steps = mode_g.shape[0]
     n_met = int(p[P_MET_SUBSTEPS])
     dt_met = n_met * dt
+    # contiguous per-unit views for the vectorised muscle pass, and scratch arrays
+    lce_v = X[b, X_LCE]
+    fmax_v = U[b, U_FMAX]
+    arel_v = U[b, U_AREL]
+    brel_v = U[b, U_BREL]
+    ksee_v = U[b, U_KSEE]
+    q_v = np.empty(n)
+    fac_v = np.empty(n)
+    fsee_v = np.empty(n)
+    lce_opt, c0, fiso_min = g[G_LCE_OPT], g[G_C0], g[G_FISO_MIN]
+    s_pen, l_mt, l_slack = g[G_S_PEN], g[G_L_MT], g[G_L_SLACK]
+    ecc_asym, ecc_slope = g[G_ECC_ASYM], g[G_ECC_SLOPE]
     for k in range(k0, k1):
         mode = mode_g[k]
         val = value_g[k]
@@ -316,7 +342,7 @@ def advance_one(
                 ct, p[P_RISE_FORM], p[P_RISE_P1], p[P_RISE_P2], p[P_RISE_P3]
             )
         pi_total = p[P_PI_TOTAL]
-        ft = 0.0
+        # pass 1 (per unit, branchy): firing, pulses, activation, limit, f_ac, glycolysis
         for m in range(n):
             # Step 2: firing rate
             if mode == MODE_STIMULATE:
@@ -339,24 +365,29 @@ def advance_one(
             X[b, X_ACT, m] = act
             # Fatigue: H2PO4 limits activation (limit refreshed every metabolic sub-step)
             q = limited_activation(act, X[b, X_LIM, m], g[G_Q_MIN])
-            # Step 4: CE length, SEE force
-            fmax = U[b, U_FMAX, m]
-            ksee = U[b, U_KSEE, m]
-            lce, fsee = ce_step_force(
-                X[b, X_LCE, m], q, dt, fmax, U[b, U_AREL, m], U[b, U_BREL, m], ksee, g
-            )
-            X[b, X_LCE, m] = lce
-            ft += fsee
-            if save_units and sample_now:
-                uo[b, (k + 1) // stride, UO_FORCE, m] = fsee
-            if not (np.isfinite(lce) and lce > 0.0):
-                _fault(b, Z, k, m, 1)
-                return False
-            # Step 4a: glycolytic activation every step; Pi, pH on the metabolic sub-step
+            q_v[m] = q
+            fac_v[m] = velocity_activation_factor(q, g[G_FAC_FORM], g[G_FAC_COEF])
+            # Step 4a (part): glycolytic activation follows the pulses every step
             X[b, X_GACT, m] = activation_step(
                 X[b, X_GACT, m], stim, p[P_GLY_DECAY_ON], p[P_GLY_DECAY_OFF]
             )
             X[b, X_QSUM, m] += q
+        # pass 2 (branch-free, vectorised): Step 4, CE length and SEE force of every unit
+        for m in range(n):
+            lce_v[m], fsee_v[m] = ce_step_vector(
+                lce_v[m], q_v[m], fac_v[m], dt, fmax_v[m], arel_v[m], brel_v[m], ksee_v[m],
+                lce_opt, c0, fiso_min, s_pen, l_mt, l_slack, ecc_asym, ecc_slope,
+            )
+        # pass 3: tendon force, checks, outputs, Pi and pH on the metabolic sub-step
+        ft = 0.0
+        for m in range(n):
+            lce = lce_v[m]
+            if not (np.isfinite(lce) and lce > 0.0):
+                _fault(b, Z, k, m, 1)
+                return False
+            ft += fsee_v[m]
+            if save_units and sample_now:
+                uo[b, (k + 1) // stride, UO_FORCE, m] = fsee_v[m]
             if met_now:
                 pi_new, ph_new, lim_new = unit_metabolism_step(
                     X[b, X_PI, m],

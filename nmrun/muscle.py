@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from nmrun._jit import jit
+from nmrun._jit import jit, jit_inline
 from nmrun.params import MuscleParams
 
 FAC_FORMS = {"van_soest": 0.0, "umberger": 1.0, "none": 2.0}
@@ -225,6 +225,62 @@ def ce_step_force(
     if den < 1.0:
         den = 1.0
     d = dt_s * f0 / den
+    return lce_m + d, max(fsee + dfsee * d, 0.0)
+
+
+@jit_inline
+def ce_step_vector(
+    lce_m: float, q: float, fac: float, dt_s: float, fmax: float, arel: float, brel: float,
+    ksee: float, lce_opt: float, c0: float, fiso_min: float, s_pen: float, l_mt: float,
+    l_slack: float, ecc_asym: float, ecc_slope: float,
+) -> tuple[float, float]:
+    """:func:`ce_step_force` written without branches, for the kernel's vectorised unit loop.
+
+    Same equations and the same floating-point operations (the tests hold the two equal):
+    both Hill branches are computed and one is selected, and the activation factor f_ac
+    (``fac``) comes from the caller, so the loop over units compiles to SIMD code.
+    """
+    inv_l = 1.0 / lce_m
+    r = min(s_pen * inv_l, MAX_PENNATION_SINE)
+    cp = math.sqrt(1.0 - r * r)
+    inv_cp = 1.0 / cp
+    sel = l_mt - lce_m * cp - l_slack
+    selp = sel if sel > 0.0 else 0.0
+    fsee = ksee * selp * selp
+    dfsee = -2.0 * ksee * selp * inv_cp
+    dcp = r * r * inv_l * inv_cp
+    fce = fsee * inv_cp
+    dfce = (dfsee - fce * dcp) * inv_cp
+    inv_fq = 1.0 / (fmax * q)
+    fn = fce * inv_fq
+    dfn = dfce * inv_fq
+    x = lce_m / lce_opt
+    fiso_raw = c0 * x * x - 2.0 * c0 * x + c0 + 1.0
+    floored = fiso_raw < fiso_min
+    fiso = fiso_min if floored else fiso_raw
+    dfiso = 0.0 if floored else 2.0 * c0 * (x - 1.0) / lce_opt
+    # concentric branch
+    inv_d = 1.0 / (fn + arel)
+    v_c = brel * (1.0 - (fiso + arel) * inv_d)
+    dv_c = brel * ((fiso + arel) * inv_d * inv_d * dfn - inv_d * dfiso)
+    # eccentric branch: hyperbola, continued linearly near the asymptote
+    am1 = ecc_asym - 1.0
+    c = fiso * am1 * brel / (ecc_slope * (fiso + arel))
+    rr = fn / fiso
+    r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * am1
+    lin = rr >= r_sw
+    rg = r_sw if lin else rr
+    inv_g = 1.0 / (ecc_asym - rg)
+    dv_dfn = c * am1 * inv_g * inv_g / fiso
+    dc = am1 * brel * arel / (ecc_slope * (fiso + arel) ** 2)
+    v_e = c * (am1 * inv_g - 1.0) + (dv_dfn * (fn - r_sw * fiso) if lin else 0.0)
+    dv_e = dv_dfn * dfn + (0.0 if lin else (dc * (am1 * inv_g - 1.0) - dv_dfn * rr) * dfiso)
+    conc = fn <= fiso
+    v = v_c if conc else v_e
+    dv = dv_c if conc else dv_e
+    scale = fac * lce_opt
+    den = max(1.0 - dt_s * scale * dv, 1.0)
+    d = dt_s * scale * v / den
     return lce_m + d, max(fsee + dfsee * d, 0.0)
 
 

@@ -683,3 +683,38 @@ def test_every_jitted_module_keys_the_compile_cache():
         if "@jit" in p.read_text() or "numba.njit" in p.read_text()
     }
     assert jitted <= set(_jit.JIT_MODULES), jitted - set(_jit.JIT_MODULES)
+
+
+def test_branch_free_muscle_step_equals_the_reference_step():
+    """The kernel's vectorised CE step (ce_step_vector) computes what ce_step_force does,
+    across slack/taut tendon, concentric/eccentric, hyperbolic/linear eccentric regions."""
+    import numpy as np
+
+    from nmrun.config import load_params
+    from nmrun.muscle import (
+        ce_step_force,
+        ce_step_vector,
+        equilibrium_lce_m,
+        geometry,
+        see_stiffness_N_per_m2,
+        velocity_activation_factor,
+    )
+
+    m = load_params("young").muscle
+    g = np.array(geometry(m))
+    fmax = 20.0
+    ksee = float(see_stiffness_N_per_m2(fmax, m.tendon_slack_m, m.tendon_strain_at_fmax))
+    rng = np.random.default_rng(7)
+    n_checked = 0
+    for q in (0.001, 0.02, 0.3, 0.8, 1.0):
+        le = equilibrium_lce_m(fmax, ksee, q, tuple(g))
+        for dl in rng.uniform(-0.006, 0.006, 60):
+            lce = le + dl
+            a = ce_step_force(lce, q, 0.001, fmax, 0.17, 2.45, ksee, g)
+            fac = velocity_activation_factor(q, g[6], g[7])
+            b = ce_step_vector(lce, q, fac, 0.001, fmax, 0.17, 2.45, ksee, g[0], g[1], g[2],
+                               g[3], g[4], g[5], g[8], g[9])
+            assert b[0] == pytest.approx(a[0], rel=1e-13, abs=1e-15)
+            assert b[1] == pytest.approx(a[1], rel=1e-12, abs=1e-12)
+            n_checked += 1
+    assert n_checked == 300
