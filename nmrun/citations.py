@@ -68,3 +68,15 @@ def format_citations() -> str:
     for key, text, where in REFERENCES:
         lines.append(f"  [{key}] {text} ({where})")
     return "\n".join(lines)
+
+
+def references_for(params: object) -> list[tuple[str, str, str]]:
+    """The references a run with these parameters relies on (every step is always used;
+    Umberger 2003 enters f_ac only with ``velocity_activation_form: umberger``)."""
+    form = getattr(getattr(params, "muscle", None), "velocity_activation_form", "van_soest")
+    out = []
+    for key, text, where in REFERENCES:
+        if key == "umberger2003" and form != "umberger":
+            where = "activation (time constants after Umberger et al.)"
+        out.append((key, text, where))
+    return out

@@ -20,6 +20,7 @@ import numpy as np
 
 from nmrun import __version__
 from nmrun import kernel as K
+from nmrun.citations import references_for
 from nmrun.config import InputError, dump_yaml
 from nmrun.simulation import Result
 
@@ -99,6 +100,14 @@ def write_result_group(f: h5py.Group, res: Result, save_units: bool) -> None:
     cfg.create_dataset("protocol_yaml", data=dump_yaml(res.protocol))
     cfg.attrs["params_name"] = res.params.name
     cfg.attrs["protocol_name"] = res.protocol.name
+
+    cg_ = f.create_group("citations")
+    refs = references_for(res.params)
+    for name, col in (("key", 0), ("reference", 1), ("used_for", 2)):
+        cg_.create_dataset(
+            name, data=np.array([r[col] for r in refs], dtype=object),
+            dtype=h5py.string_dtype("utf-8"),
+        )
 
     ts = f.create_group("timeseries")
     t = _scale(ts, "time_s", res.time_s, "s", "time")

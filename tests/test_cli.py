@@ -53,6 +53,8 @@ def test_simulate_defaults_writes_young_fatigue_file(default_run):
         assert sm["contractions/peak_torque_Nm"].shape == (6,)
         assert sm["contractions/tti_Nms"].shape == (6,)
         assert "units" not in f  # only with --save-units
+        refs = [r.decode() for r in f["citations/reference"][()]]
+        assert any("Fuglevand" in r for r in refs) and any("van Soest" in r for r in refs)
 
 
 def test_results_open_with_xarray(default_run):
