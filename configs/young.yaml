@@ -8,7 +8,7 @@ name: young
 description: Young men (21-35 y, n = 8), ankle dorsiflexors, Callahan 2012 Young model
 
 controller:                      # Step 1, App. D eq. 1-3 (as rates: 1000/s = seed's per-ms update)
-  gain_up_per_s: 32.5431  # free, 5-1000 1/s; calibrated: nmrun calibrate (validation/calibration.yaml, 2026-12-14)
+  gain_up_per_s: 33.3259  # free, 5-1000 1/s; calibrated: nmrun calibrate (validation/calibration.yaml, 2026-12-14)
                                  #   form App. D eq. 2; fitted to submax tracking and MVC rise time;
                                  #   the literal per-ms update (1000/s) tracks 20 % MVC within ~21 %,
                                  #   not the seed's 2.1 %
@@ -84,7 +84,7 @@ metabolism:                      # Step 4a, App. D eq. 21-36, App. E, Ch. 5
   oxidative_proton_form: co2_hydration  # seed App. D: pH dependent (Walter et al. 1999); M falls
                                  #   as pH falls, 1/(1+10^(pK-pH)) (Kemp & Radda 1994) [choice]
   oxidative_proton_pk: 6.1       # free: CO2/HCO3- pK 6.1 (Kemp & Radda 1994)
-  efflux_rate_mM_per_s_per_pH: 0.829758  # free, 0.1-2 mM/s/pH; calibrated: nmrun calibrate (validation/calibration.yaml, 2026-12-14)
+  efflux_rate_mM_per_s_per_pH: 0.829809  # free, 0.1-2 mM/s/pH; calibrated: nmrun calibrate (validation/calibration.yaml, 2026-12-14)
                                  #   range: Walter et al. 1999, Kemp 2005; fitted to Young
                                  #   end-exercise pH 6.70 (a calibration target, not held out)
   buffer_inherent_mM_per_pH: 5.0 # seed App. D, beta_inh = 5 mM/pH (MODEL.md)

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from nmrun._jit import jit
+from nmrun._jit import jit, jit_inline
 
 
 def decay_factor(time_constant_s: np.ndarray | float, dt_s: float) -> np.ndarray | float:
@@ -27,13 +27,16 @@ def decay_factor(time_constant_s: np.ndarray | float, dt_s: float) -> np.ndarray
 SUBNORMAL_GUARD = 1e-12
 
 
-@jit
+@jit_inline
 def activation_step(act: float, stim: float, decay_on: float, decay_off: float) -> float:
-    """Exact step of eq. 9 over dt with piecewise-constant Stim (decay = exp(-dt/tau))."""
-    if stim > 0.5:
-        return 1.0 + (act - 1.0) * decay_on
-    act = act * decay_off
-    return act if act > SUBNORMAL_GUARD else 0.0
+    """Exact step of eq. 9 over dt with piecewise-constant Stim (decay = exp(-dt/tau)).
+
+    Written as selects (no branches) so the kernel's unit loop vectorises.
+    """
+    rising = 1.0 + (act - 1.0) * decay_on
+    falling = act * decay_off
+    falling = falling if falling > SUBNORMAL_GUARD else 0.0
+    return rising if stim > 0.5 else falling
 
 
 @jit
@@ -48,13 +51,13 @@ def activation_rate(act: float, stim: float, t_act_s: float, t_deact_s: float) -
 COUNT_TOL = 1e-9
 
 
-@jit
+@jit_inline
 def pulse_on(counter_steps: float, ca_on_steps: float) -> float:
     """Stim = 1 while the interpulse counter is below Ca_on (both in steps)."""
     return 1.0 if counter_steps < ca_on_steps - COUNT_TOL else 0.0
 
 
-@jit
+@jit_inline
 def advance_counter(counter_steps: float, rate_Hz: float, dt_s: float) -> float:
     """Advance the interpulse counter by one step; wrap at the interval (phase kept).
 
@@ -62,12 +65,10 @@ def advance_counter(counter_steps: float, rate_Hz: float, dt_s: float) -> float:
     1/FR is not a whole number of steps [nmrun choice; the seed resets to zero].
     """
     ipi_steps = 1.0 / (rate_Hz * dt_s)
-    counter_steps += 1.0
-    if counter_steps >= ipi_steps - COUNT_TOL:
-        counter_steps -= ipi_steps
-        if counter_steps >= ipi_steps or counter_steps < 0.0:
-            counter_steps = 0.0
-    return counter_steps
+    c = counter_steps + 1.0
+    wrapped = c - ipi_steps
+    wrapped = 0.0 if (wrapped >= ipi_steps or wrapped < 0.0) else wrapped
+    return wrapped if c >= ipi_steps - COUNT_TOL else c
 
 
 def periodic_peak_activation(

@@ -6,7 +6,7 @@ the muscle and the metabolic drive see ``q = min(act, ActLim)``.
 
 from __future__ import annotations
 
-from nmrun._jit import jit
+from nmrun._jit import jit, jit_inline
 
 
 @jit
@@ -19,7 +19,7 @@ def activation_limit(
     return min(1.0, max(0.0, intercept - slope_per_mM * h2po4_mM))
 
 
-@jit
+@jit_inline
 def limited_activation(act: float, limit: float, floor: float) -> float:
     """q = max(min(act, ActLim), q_min): the activation the muscle and metabolism use."""
     return max(min(act, limit), floor)

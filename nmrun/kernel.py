@@ -290,6 +290,21 @@ def advance_one(
     q_v = np.empty(n)
     fac_v = np.empty(n)
     fsee_v = np.empty(n)
+    rec_v = X[b, X_RECRUITED]
+    cnt_v = X[b, X_COUNTER]
+    fr_v = X[b, X_FR]
+    act_v = X[b, X_ACT]
+    lim_v = X[b, X_LIM]
+    gact_v = X[b, X_GACT]
+    qsum_v = X[b, X_QSUM]
+    rt_v = U[b, U_RT]
+    pfr_v = U[b, U_PFR]
+    aon_v = U[b, U_ACT_ON]
+    aoff_v = U[b, U_ACT_OFF]
+    fr_gain, mfr, ca_on = p[P_FR_GAIN], p[P_MFR], p[P_CA_ON_STEPS]
+    gly_on, gly_off = p[P_GLY_DECAY_ON], p[P_GLY_DECAY_OFF]
+    q_min, fac_coef = g[G_Q_MIN], g[G_FAC_COEF]
+    fac_form = g[G_FAC_FORM]
     lce_opt, c0, fiso_min = g[G_LCE_OPT], g[G_C0], g[G_FISO_MIN]
     s_pen, l_mt, l_slack = g[G_S_PEN], g[G_L_MT], g[G_L_SLACK]
     ecc_asym, ecc_slope = g[G_ECC_ASYM], g[G_ECC_SLOPE]
@@ -342,36 +357,27 @@ def advance_one(
                 ct, p[P_RISE_FORM], p[P_RISE_P1], p[P_RISE_P2], p[P_RISE_P3]
             )
         pi_total = p[P_PI_TOTAL]
-        # pass 1 (per unit, branchy): firing, pulses, activation, limit, f_ac, glycolysis
+        # pass 1 (per unit, branch-free): firing, pulses, activation, limit, f_ac, glycolysis
+        is_stim = mode == MODE_STIMULATE
         for m in range(n):
             # Step 2: firing rate
-            if mode == MODE_STIMULATE:
-                fr = val
-            else:
-                fr = firing_rate_Hz(drive_e, U[b, U_RT, m], U[b, U_PFR, m], p[P_FR_GAIN], p[P_MFR])
-            # Step 3: pulses and activation
-            if fr > 0.0:
-                if X[b, X_RECRUITED, m] == 0.0:
-                    X[b, X_COUNTER, m] = 0.0
-                    X[b, X_RECRUITED, m] = 1.0
-                stim = pulse_on(X[b, X_COUNTER, m], p[P_CA_ON_STEPS])
-                X[b, X_COUNTER, m] = advance_counter(X[b, X_COUNTER, m], fr, dt)
-            else:
-                X[b, X_RECRUITED, m] = 0.0
-                X[b, X_COUNTER, m] = 0.0
-                stim = 0.0
-            X[b, X_FR, m] = fr
-            act = activation_step(X[b, X_ACT, m], stim, U[b, U_ACT_ON, m], U[b, U_ACT_OFF, m])
-            X[b, X_ACT, m] = act
+            fr = val if is_stim else firing_rate_Hz(drive_e, rt_v[m], pfr_v[m], fr_gain, mfr)
+            # Step 3: pulses and activation (a newly recruited unit fires at once)
+            active = fr > 0.0
+            counter = cnt_v[m] if (active and rec_v[m] > 0.0) else 0.0
+            stim = pulse_on(counter, ca_on) if active else 0.0
+            cnt_v[m] = advance_counter(counter, fr, dt) if active else 0.0
+            rec_v[m] = 1.0 if active else 0.0
+            fr_v[m] = fr
+            act = activation_step(act_v[m], stim, aon_v[m], aoff_v[m])
+            act_v[m] = act
             # Fatigue: H2PO4 limits activation (limit refreshed every metabolic sub-step)
-            q = limited_activation(act, X[b, X_LIM, m], g[G_Q_MIN])
+            q = limited_activation(act, lim_v[m], q_min)
             q_v[m] = q
-            fac_v[m] = velocity_activation_factor(q, g[G_FAC_FORM], g[G_FAC_COEF])
+            fac_v[m] = velocity_activation_factor(q, fac_form, fac_coef)
             # Step 4a (part): glycolytic activation follows the pulses every step
-            X[b, X_GACT, m] = activation_step(
-                X[b, X_GACT, m], stim, p[P_GLY_DECAY_ON], p[P_GLY_DECAY_OFF]
-            )
-            X[b, X_QSUM, m] += q
+            gact_v[m] = activation_step(gact_v[m], stim, gly_on, gly_off)
+            qsum_v[m] += q
         # pass 2 (branch-free, vectorised): Step 4, CE length and SEE force of every unit
         for m in range(n):
             lce_v[m], fsee_v[m] = ce_step_vector(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from nmrun._jit import jit
+from nmrun._jit import jit_inline
 
 
 def recruitment_threshold(n_units: int, recruitment_range: float) -> np.ndarray:
@@ -27,11 +27,10 @@ def excitation_max(
     return float(rt[-1] + (pfr[-1] - min_rate_Hz) / gain_Hz)
 
 
-@jit
+@jit_inline
 def firing_rate_Hz(
     excitation: float, rt: float, pfr_Hz: float, gain_Hz: float, min_rate_Hz: float
 ) -> float:
     """FR = G (E - RT) + MFR once E >= RT, capped at the unit's peak rate; else 0 (eq. 4)."""
-    if excitation < rt:
-        return 0.0
-    return min(gain_Hz * (excitation - rt) + min_rate_Hz, pfr_Hz)
+    fr = min(gain_Hz * (excitation - rt) + min_rate_Hz, pfr_Hz)
+    return 0.0 if excitation < rt else fr

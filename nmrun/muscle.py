@@ -81,7 +81,7 @@ def see_force_N(
     return ksee * sel * sel
 
 
-@jit
+@jit_inline
 def velocity_activation_factor(q: float, form: float, coef: float) -> float:
     """f_ac of eq. 15 (garbled in the seed): van Soest min(1, coef q), Umberger q**coef, or 1."""
     if form == 0.0:

@@ -93,7 +93,7 @@ class Protocol(BaseModel):
     dt_s: float = Field(default=0.001, gt=0, le=0.005, description="integration step")
     period_s: float = Field(default=0.01, gt=0, le=10, description="output sampling period")
     metabolic_dt_s: float = Field(
-        default=0.01,
+        default=0.02,
         gt=0,
         le=0.1,
         description="sub-step of Pi/pH (slow states); a multiple of dt_s; dt_s = every step",
