@@ -38,6 +38,7 @@ from nmrun.metabolism import (
     pi_contraction_rate,
     pi_recovery_rate,
     pi_rise_slope_mM_per_s,
+    polyexp,
     proton_coefficient_from_power,
     proton_efflux_mM_per_s,
 )
@@ -208,6 +209,15 @@ def _write_sample(b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_unit
 
 
 @jit
+def recovery_coefficients(pi_peak_mM, p):
+    """Pi_ar and Pi_kr from the Pi at the end of the contraction (App. E eq. 4-5 / F eq. 4-5),
+    floored at 0 (a negative amplitude would make Pi rise during recovery)."""
+    amp = polyexp(pi_peak_mM, p[P_RA_C0], p[P_RA_C1], p[P_RA_C2], p[P_RA_EA], p[P_RA_ER])
+    rate = polyexp(pi_peak_mM, p[P_RK_C0], p[P_RK_C1], p[P_RK_C2], p[P_RK_EA], p[P_RK_ER])
+    return max(amp, 0.0), max(rate, 0.0)
+
+
+@jit
 def unit_metabolism_step(
     pi, ph, gact, l0, q_mean, contracting, recruited, slope, rt, rec_amp, rec_rate, dt_met, p
 ):
@@ -318,13 +328,7 @@ def advance_one(
         if c < 0 and prev_c >= 0:
             Z[b, Z_RT] = 0.0
             for m in range(n):
-                pip = X[b, X_PI, m]
-                amp = p[P_RA_C0] + p[P_RA_C1] * pip + p[P_RA_C2] * pip * pip
-                amp += p[P_RA_EA] * np.exp(p[P_RA_ER] * pip)
-                rate = p[P_RK_C0] + p[P_RK_C1] * pip + p[P_RK_C2] * pip * pip
-                rate += p[P_RK_EA] * np.exp(p[P_RK_ER] * pip)
-                X[b, X_REC_AMP, m] = max(amp, 0.0)
-                X[b, X_REC_RATE, m] = max(rate, 0.0)
+                X[b, X_REC_AMP, m], X[b, X_REC_RATE, m] = recovery_coefficients(X[b, X_PI, m], p)
         Z[b, Z_CONTRACTION] = c
         contracting = c >= 0
 

@@ -181,21 +181,9 @@ def run_reference(
             ct = 0.0
         if c < 0 <= prev_c:
             rt = 0.0
-            pip = y[3 * n : 4 * n]
-            rec_amp = np.maximum(
-                p[K.P_RA_C0]
-                + p[K.P_RA_C1] * pip
-                + p[K.P_RA_C2] * pip**2
-                + p[K.P_RA_EA] * np.exp(p[K.P_RA_ER] * pip),
-                0.0,
-            )
-            rec_rate = np.maximum(
-                p[K.P_RK_C0]
-                + p[K.P_RK_C1] * pip
-                + p[K.P_RK_C2] * pip**2
-                + p[K.P_RK_EA] * np.exp(p[K.P_RK_ER] * pip),
-                0.0,
-            )
+            coefs = [K.recovery_coefficients(pip, p) for pip in y[3 * n : 4 * n]]
+            rec_amp = np.array([a for a, _r in coefs])
+            rec_rate = np.array([r for _a, r in coefs])
         prev_c = c
         if mode in (MODE_REST, MODE_STIMULATE):
             s = 0.0
