@@ -307,9 +307,9 @@ class BatchSimulation:
                 ft0, P[b, K.P_LMA0], P[b, K.P_LMA_GAIN], P[b, K.P_FMAX_TOTAL]
             )
             target0 = np.nan
-            if mode0 == 1:
+            if mode0 == MODE_TARGET_FRACTION:
                 target0 = value0 * P[b, K.P_TMAX_EST]
-            elif mode0 == 2:
+            elif mode0 == MODE_TARGET_NM:
                 target0 = value0
             K.write_initial_sample(b, P, U, X, Z, ts, uo, self.save_units, target0, ft0)
             if self.save_units:
