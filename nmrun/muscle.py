@@ -139,62 +139,16 @@ def ce_rate_slope_force(
 ) -> tuple[float, float, float, float]:
     """dlce/dt (m/s), its slope in lce (1/s), the SEE force (N) and its slope (N/m).
 
-    Same equations as :func:`ce_rate`; one square root and shared intermediates.
-    Near the eccentric asymptote (linear continuation) only the dominant force
-    term enters the slope, which is all the linearly-implicit step needs.
+    The analytic form of :func:`ce_rate` (tests hold the rate equal to it); one square
+    root and shared intermediates. Near the eccentric asymptote (linear continuation)
+    only the dominant force term enters the slope, which is all the linearly-implicit
+    step needs.
     """
-    lce_opt = g[G_LCE_OPT]
-    inv_l = 1.0 / lce_m
-    r = g[G_S_PEN] * inv_l
-    if r > MAX_PENNATION_SINE:
-        r = MAX_PENNATION_SINE
-    cp = math.sqrt(1.0 - r * r)
-    inv_cp = 1.0 / cp
-    sel = g[G_L_MT] - lce_m * cp - g[G_L_SLACK]
-    if sel > 0.0:
-        fsee = ksee * sel * sel
-        dfsee = -2.0 * ksee * sel * inv_cp  # dsel/dlce = -1/cos(pen)
-    else:
-        fsee = 0.0
-        dfsee = 0.0
-    dcp = r * r * inv_l * inv_cp  # d cos(pen) / d lce
-    fce = fsee * inv_cp
-    dfce = (dfsee - fce * dcp) * inv_cp
-    inv_fq = 1.0 / (fmax * q)
-    fn = fce * inv_fq
-    dfn = dfce * inv_fq
-    x = lce_m / lce_opt
-    c0 = g[G_C0]
-    fiso = c0 * x * x - 2.0 * c0 * x + c0 + 1.0
-    dfiso = 2.0 * c0 * (x - 1.0) / lce_opt
-    if fiso < g[G_FISO_MIN]:
-        fiso = g[G_FISO_MIN]
-        dfiso = 0.0
-    if fn <= fiso:
-        inv_d = 1.0 / (fn + arel)
-        v = brel * (1.0 - (fiso + arel) * inv_d)
-        dv = brel * ((fiso + arel) * inv_d * inv_d * dfn - inv_d * dfiso)
-    else:
-        asym = g[G_ECC_ASYM]
-        slopef = g[G_ECC_SLOPE]
-        am1 = asym - 1.0
-        c = fiso * am1 * brel / (slopef * (fiso + arel))
-        rr = fn / fiso
-        r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * am1
-        if rr < r_sw:
-            inv_g = 1.0 / (asym - rr)
-            v = c * (am1 * inv_g - 1.0)
-            dv_dfn = c * am1 * inv_g * inv_g / fiso
-            dc = am1 * brel * arel / (slopef * (fiso + arel) ** 2)
-            dv_dfiso = dc * (am1 * inv_g - 1.0) - dv_dfn * rr
-            dv = dv_dfn * dfn + dv_dfiso * dfiso
-        else:
-            inv_g = 1.0 / (asym - r_sw)
-            du = c * am1 * inv_g * inv_g / fiso
-            v = c * (am1 * inv_g - 1.0) + du * (fn - r_sw * fiso)
-            dv = du * dfn
-    scale = velocity_activation_factor(q, g[G_FAC_FORM], g[G_FAC_COEF]) * lce_opt
-    return scale * v, scale * dv, fsee, dfsee
+    return ce_rate_slope_force_vector(
+        lce_m, q, velocity_activation_factor(q, g[G_FAC_FORM], g[G_FAC_COEF]), fmax, arel,
+        brel, ksee, g[G_LCE_OPT], g[G_C0], g[G_FISO_MIN], g[G_S_PEN], g[G_L_MT], g[G_L_SLACK],
+        g[G_ECC_ASYM], g[G_ECC_SLOPE],
+    )
 
 
 @jit
@@ -229,16 +183,15 @@ def ce_step_force(
 
 
 @jit_inline
-def ce_step_vector(
-    lce_m: float, q: float, fac: float, dt_s: float, fmax: float, arel: float, brel: float,
-    ksee: float, lce_opt: float, c0: float, fiso_min: float, s_pen: float, l_mt: float,
-    l_slack: float, ecc_asym: float, ecc_slope: float,
-) -> tuple[float, float]:
-    """:func:`ce_step_force` written without branches, for the kernel's vectorised unit loop.
+def ce_rate_slope_force_vector(
+    lce_m: float, q: float, fac: float, fmax: float, arel: float, brel: float, ksee: float,
+    lce_opt: float, c0: float, fiso_min: float, s_pen: float, l_mt: float, l_slack: float,
+    ecc_asym: float, ecc_slope: float,
+) -> tuple[float, float, float, float]:
+    """:func:`ce_rate_slope_force` with the geometry unpacked and f_ac (``fac``) given.
 
-    Same equations and the same floating-point operations (the tests hold the two equal):
-    both Hill branches are computed and one is selected, and the activation factor f_ac
-    (``fac``) comes from the caller, so the loop over units compiles to SIMD code.
+    Written without branches (both Hill branches are computed and one is selected) so that
+    the kernel's loop over units, which inlines it, compiles to SIMD code.
     """
     inv_l = 1.0 / lce_m
     r = min(s_pen * inv_l, MAX_PENNATION_SINE)
@@ -279,8 +232,22 @@ def ce_step_vector(
     v = v_c if conc else v_e
     dv = dv_c if conc else dv_e
     scale = fac * lce_opt
-    den = max(1.0 - dt_s * scale * dv, 1.0)
-    d = dt_s * scale * v / den
+    return scale * v, scale * dv, fsee, dfsee
+
+
+@jit_inline
+def ce_step_vector(
+    lce_m: float, q: float, fac: float, dt_s: float, fmax: float, arel: float, brel: float,
+    ksee: float, lce_opt: float, c0: float, fiso_min: float, s_pen: float, l_mt: float,
+    l_slack: float, ecc_asym: float, ecc_slope: float,
+) -> tuple[float, float]:
+    """:func:`ce_step_force` for the kernel's vectorised unit loop (no branches)."""
+    f0, jac, fsee, dfsee = ce_rate_slope_force_vector(
+        lce_m, q, fac, fmax, arel, brel, ksee, lce_opt, c0, fiso_min, s_pen, l_mt, l_slack,
+        ecc_asym, ecc_slope,
+    )
+    den = max(1.0 - dt_s * jac, 1.0)
+    d = dt_s * f0 / den
     return lce_m + d, max(fsee + dfsee * d, 0.0)
 
 

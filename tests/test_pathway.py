@@ -685,17 +685,23 @@ def test_every_jitted_module_keys_the_compile_cache():
     assert jitted <= set(_jit.JIT_MODULES), jitted - set(_jit.JIT_MODULES)
 
 
-def test_branch_free_muscle_step_equals_the_reference_step():
-    """The kernel's vectorised CE step (ce_step_vector) computes what ce_step_force does,
-    across slack/taut tendon, concentric/eccentric, hyperbolic/linear eccentric regions."""
+def test_analytic_muscle_rate_equals_the_hill_equations():
+    """The kernel's branch-free, analytic CE rate (inside ce_step_vector) equals ce_rate,
+    written directly from eq. 14-20 and the Hill branches, across slack/taut tendon,
+    concentric/eccentric and hyperbolic/linear eccentric regions; its SEE force equals
+    see_force_N; and the kernel's step equals ce_step_force."""
     import numpy as np
 
     from nmrun.config import load_params
     from nmrun.muscle import (
+        ce_rate,
+        ce_rate_slope_force,
         ce_step_force,
         ce_step_vector,
+        cos_pennation,
         equilibrium_lce_m,
         geometry,
+        see_force_N,
         see_stiffness_N_per_m2,
         velocity_activation_factor,
     )
@@ -710,11 +716,15 @@ def test_branch_free_muscle_step_equals_the_reference_step():
         le = equilibrium_lce_m(fmax, ksee, q, tuple(g))
         for dl in rng.uniform(-0.006, 0.006, 60):
             lce = le + dl
+            f, _df, fsee, _dfsee = ce_rate_slope_force(lce, q, fmax, 0.17, 2.45, ksee, g)
+            assert f == pytest.approx(ce_rate(lce, q, fmax, 0.17, 2.45, ksee, g),
+                                      rel=1e-11, abs=1e-14)
+            exact_fsee = see_force_N(lce, cos_pennation(lce, g[3]), g[4], g[5], ksee)
+            assert fsee == pytest.approx(exact_fsee, rel=1e-12, abs=1e-12)
             a = ce_step_force(lce, q, 0.001, fmax, 0.17, 2.45, ksee, g)
             fac = velocity_activation_factor(q, g[6], g[7])
             b = ce_step_vector(lce, q, fac, 0.001, fmax, 0.17, 2.45, ksee, g[0], g[1], g[2],
                                g[3], g[4], g[5], g[8], g[9])
-            assert b[0] == pytest.approx(a[0], rel=1e-13, abs=1e-15)
-            assert b[1] == pytest.approx(a[1], rel=1e-12, abs=1e-12)
+            assert b == a
             n_checked += 1
     assert n_checked == 300
