@@ -19,8 +19,6 @@ the previous step's torque. The kernel is resumable: it advances steps
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
@@ -30,11 +28,11 @@ from nmrun.controller import excitation_update
 from nmrun.fatigue import activation_limit, limited_activation
 from nmrun.joint import joint_torque_Nm, moment_arm_m
 from nmrun.metabolism import (
-    LN10,
     glycolysis_rate_mM_per_s,
-    h2po4_mM,
+    h2po4_from_power_mM,
     metabolic_drive,
     net_proton_rate_mM_per_s,
+    ph_power,
     pi_contraction_rate,
     pi_recovery_rate,
     pi_rise_slope_mM_per_s,
@@ -78,8 +76,9 @@ from nmrun.protocol import (
     P_GLY_DECAY_ON, P_GLY_DECAY_OFF, P_KM, P_ATP_PER_H,
     P_THETA, P_THETA_PK, P_THETA_DEP, P_MOX, P_MOX_PK, P_MOX_DEP,
     P_EFFLUX, P_BETA_INH, P_BETA_PI, P_MET_SUBSTEPS, P_THETA_NORM, P_MOX_NORM,
-) = range(56)
-NP = 56
+    P_THETA_YFAC, P_MOX_YFAC,
+) = range(58)
+NP = 58
 # fmt: on
 
 # ---- per-unit constants U[b, :, m] ----
@@ -90,9 +89,9 @@ NU = 10
 # fmt: off
 (
     X_ACT, X_LCE, X_COUNTER, X_RECRUITED, X_GACT, X_PI, X_PH, X_REC_AMP, X_REC_RATE, X_FR,
-    X_LIM, X_QSUM,
-) = range(12)
-NX = 12
+    X_LIM, X_QSUM, X_PH_POWER,
+) = range(13)
+NX = 13
 # fmt: on
 
 # ---- per-item state Z[b, :] ----
@@ -175,12 +174,11 @@ def _write_sample(b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_unit
         w = U[b, U_WEIGHT, m]
         pi = X[b, X_PI, m]
         ph = X[b, X_PH, m]
-        h2 = h2po4_mM(pi, ph, P[b, P_PK])
         pi_w += w * pi
         ph_w += w * ph
-        h2_w += w * h2
+        h2_w += w * h2po4_from_power_mM(pi, X[b, X_PH_POWER, m])
         act_w += w * X[b, X_ACT, m]
-        lim_w += w * activation_limit(h2, P[b, P_FAT_INT], P[b, P_FAT_SLOPE], P[b, P_FAT_ON])
+        lim_w += w * X[b, X_LIM, m]
         gly_w += w * glycolysis_rate_mM_per_s(
             X[b, X_GACT, m], U[b, U_L0, m], pi, P[b, P_PI_REST], P[b, P_KM]
         )
@@ -219,12 +217,16 @@ def recovery_coefficients(pi_peak_mM, p):
 
 @jit
 def unit_metabolism_step(
-    pi, ph, gact, l0, q_mean, contracting, recruited, slope, rt, rec_amp, rec_rate, dt_met, p
+    pi, ph, y, gact, l0, q_mean, contracting, recruited, slope, rt, rec_amp, rec_rate, dt_met,
+    p,
 ):
     """Explicit step of one unit's Pi and pH over the metabolic sub-step.
 
-    During a protocol contraction Pi rises only in recruited units ("during muscle
-    model activation", App. D IVb). Returns (Pi, pH, ActLim) at the end of the sub-step.
+    ``y = 10**(pH - pK)`` is carried with the pH (one exp per sub-step gives H2PO4, the
+    Pi buffer, theta and M: ``10**(pH - pK_x) = y 10**(pK - pK_x)``, the constant factor
+    precomputed). During a protocol contraction Pi rises only in recruited units ("during
+    muscle model activation", App. D IVb). Returns (Pi, pH, y, ActLim) at the end of the
+    sub-step.
     """
     pi_rest = p[P_PI_REST]
     pi_total = p[P_PI_TOTAL]
@@ -251,26 +253,35 @@ def unit_metabolism_step(
         else:
             dpi = 0.0
         oxid = max(0.0, -dpi - gly)
-    # 10**(pH - pK) once per pK: it gives H2PO4, beta_Pi, theta and M (same formulas as
-    # metabolism.h2po4_mM, buffer_capacity_mM_per_pH and proton_coefficient)
-    y = math.exp(LN10 * (ph - p[P_PK]))
+    # the same formulas as metabolism.proton_coefficient and buffer_capacity_mM_per_pH
     theta = p[P_THETA]
     if p[P_THETA_DEP] != 0.0:
-        yt = y if p[P_THETA_PK] == p[P_PK] else math.exp(LN10 * (ph - p[P_THETA_PK]))
-        theta = proton_coefficient_from_power(yt, p[P_THETA_NORM], p[P_THETA_DEP])
+        theta = proton_coefficient_from_power(
+            y * p[P_THETA_YFAC], p[P_THETA_NORM], p[P_THETA_DEP]
+        )
     mox = p[P_MOX]
     if p[P_MOX_DEP] != 0.0:
-        ym = y if p[P_MOX_PK] == p[P_PK] else math.exp(LN10 * (ph - p[P_MOX_PK]))
-        mox = proton_coefficient_from_power(ym, p[P_MOX_NORM], p[P_MOX_DEP])
+        mox = proton_coefficient_from_power(y * p[P_MOX_YFAC], p[P_MOX_NORM], p[P_MOX_DEP])
     eff = proton_efflux_mM_per_s(ph, p[P_PH_REST], p[P_EFFLUX])
     net = net_proton_rate_mM_per_s(gly, dpi, oxid, theta, mox, eff, p[P_ATP_PER_H])
     beta = p[P_BETA_INH] + p[P_BETA_PI] * pi / ((1.0 + y) * (1.0 + 1.0 / y))
     ph_new = ph - net / beta * dt_met
     pi_new = min(max(pi + dpi * dt_met, pi_rest), pi_total)
+    y_new = ph_power(ph_new, p[P_PK])
     lim = activation_limit(
-        h2po4_mM(pi_new, ph_new, p[P_PK]), p[P_FAT_INT], p[P_FAT_SLOPE], p[P_FAT_ON]
+        h2po4_from_power_mM(pi_new, y_new), p[P_FAT_INT], p[P_FAT_SLOPE], p[P_FAT_ON]
     )
-    return pi_new, ph_new, lim
+    return pi_new, ph_new, y_new, lim
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
+def tendon_force_sum_N(fsee_N):
+    """F_t = sum of the unit SEE forces. Reassociation lets the compiler add in SIMD lanes
+    (partial sums; differs from a serial sum only in the last bits)."""
+    ft = 0.0
+    for m in range(fsee_N.shape[0]):
+        ft += fsee_N[m]
+    return ft
 
 
 @jit
@@ -382,26 +393,33 @@ def advance_one(
             # Step 4a (part): glycolytic activation follows the pulses every step
             gact_v[m] = activation_step(gact_v[m], stim, gly_on, gly_off)
             qsum_v[m] += q
-        # pass 2 (branch-free, vectorised): Step 4, CE length and SEE force of every unit
+        # pass 2 (branch-free, vectorised): Step 4, CE length and SEE force of every unit;
+        # a CE length that is not finite and positive is counted (an integer sum vectorises)
+        n_bad = 0
         for m in range(n):
-            lce_v[m], fsee_v[m] = ce_step_vector(
+            lce_new, fsee_v[m] = ce_step_vector(
                 lce_v[m], q_v[m], fac_v[m], dt, fmax_v[m], arel_v[m], brel_v[m], ksee_v[m],
                 lce_opt, c0, fiso_min, s_pen, l_mt, l_slack, ecc_asym, ecc_slope,
             )
-        # pass 3: tendon force, checks, outputs, Pi and pH on the metabolic sub-step
-        ft = 0.0
-        for m in range(n):
-            lce = lce_v[m]
-            if not (np.isfinite(lce) and lce > 0.0):
-                _fault(b, Z, k, m, 1)
-                return False
-            ft += fsee_v[m]
-            if save_units and sample_now:
-                uo[b, (k + 1) // stride, UO_FORCE, m] = fsee_v[m]
-            if met_now:
-                pi_new, ph_new, lim_new = unit_metabolism_step(
+            lce_v[m] = lce_new
+            n_bad += 0 if (lce_new > 0.0 and lce_new < np.inf) else 1
+        if n_bad > 0:
+            for m in range(n):
+                if not (lce_v[m] > 0.0 and lce_v[m] < np.inf):
+                    _fault(b, Z, k, m, 1)
+                    return False
+        # pass 3: tendon force, outputs, Pi and pH on the metabolic sub-step
+        ft = tendon_force_sum_N(fsee_v)
+        if save_units and sample_now:
+            j_out = (k + 1) // stride
+            for m in range(n):
+                uo[b, j_out, UO_FORCE, m] = fsee_v[m]
+        if met_now:
+            for m in range(n):
+                pi_new, ph_new, y_new, lim_new = unit_metabolism_step(
                     X[b, X_PI, m],
                     X[b, X_PH, m],
+                    X[b, X_PH_POWER, m],
                     X[b, X_GACT, m],
                     U[b, U_L0, m],
                     X[b, X_QSUM, m] / n_met,
@@ -418,6 +436,7 @@ def advance_one(
                 X[b, X_PI, m] = pi_new
                 X[b, X_PH, m] = ph_new
                 X[b, X_LIM, m] = lim_new
+                X[b, X_PH_POWER, m] = y_new
                 if not (np.isfinite(ph_new) and PH_FAULT_MIN < ph_new < PH_FAULT_MAX):
                     _fault(b, Z, k, m, 3)
                     return False

@@ -124,9 +124,21 @@ def buffer_capacity_mM_per_pH(
 
 
 @jit
+def ph_power(ph: float, pk: float) -> float:
+    """10**(pH - pK): the HPO4(2-)/H2PO4(-) ratio (Henderson-Hasselbalch)."""
+    return math.exp(LN10 * (ph - pk))
+
+
+@jit
 def h2po4_mM(pi_mM: float, ph: float, pk: float) -> float:
     """Diprotonated phosphate: Pi / (1 + 10**(pH - pK)) (eq. 34)."""
-    return pi_mM / (1.0 + math.exp(LN10 * (ph - pk)))
+    return h2po4_from_power_mM(pi_mM, ph_power(ph, pk))
+
+
+@jit
+def h2po4_from_power_mM(pi_mM: float, ph_power: float) -> float:
+    """:func:`h2po4_mM` given ``ph_power = 10**(pH - pK)``."""
+    return pi_mM / (1.0 + ph_power)
 
 
 @jit

@@ -191,41 +191,61 @@ def ce_rate_slope_force_vector(
     """:func:`ce_rate_slope_force` with the geometry unpacked and f_ac (``fac``) given.
 
     Written without branches (both Hill branches are computed and one is selected) so that
-    the kernel's loop over units, which inlines it, compiles to SIMD code.
+    the kernel's loop over units, which inlines it, compiles to SIMD code. Divisions are
+    what the unit loop spends its time on, so pairs of reciprocals come from one division
+    (``1/a = b/(ab)``, ``1/b = a/(ab)``; every factor is O(1) to O(fmax), far from
+    overflow): four per unit-step instead of thirteen. Reciprocals of geometry constants
+    are loop-invariant and hoisted out of the unit loop by the compiler.
     """
-    inv_l = 1.0 / lce_m
+    # pennation (eq. 17): w = lce cos(pen) = sqrt(lce**2 - s_pen**2), sine ratio capped
+    l2 = lce_m * lce_m
+    w = math.sqrt(max(l2 - s_pen * s_pen, l2 * (1.0 - MAX_PENNATION_SINE * MAX_PENNATION_SINE)))
+    inv_lw = 1.0 / (lce_m * w)
+    inv_l = w * inv_lw
+    inv_cp = l2 * inv_lw
     r = min(s_pen * inv_l, MAX_PENNATION_SINE)
-    cp = math.sqrt(1.0 - r * r)
-    inv_cp = 1.0 / cp
-    sel = l_mt - lce_m * cp - l_slack
+    # SEE (eq. 18-19) and CE force along the fibres
+    sel = l_mt - w - l_slack
     selp = sel if sel > 0.0 else 0.0
     fsee = ksee * selp * selp
     dfsee = -2.0 * ksee * selp * inv_cp
     dcp = r * r * inv_l * inv_cp
     fce = fsee * inv_cp
     dfce = (dfsee - fce * dcp) * inv_cp
-    inv_fq = 1.0 / (fmax * q)
-    fn = fce * inv_fq
-    dfn = dfce * inv_fq
-    x = lce_m / lce_opt
+    # force-length (eq. 14)
+    x = lce_m * (1.0 / lce_opt)
     fiso_raw = c0 * x * x - 2.0 * c0 * x + c0 + 1.0
     floored = fiso_raw < fiso_min
     fiso = fiso_min if floored else fiso_raw
-    dfiso = 0.0 if floored else 2.0 * c0 * (x - 1.0) / lce_opt
-    # concentric branch
-    inv_d = 1.0 / (fn + arel)
-    v_c = brel * (1.0 - (fiso + arel) * inv_d)
-    dv_c = brel * ((fiso + arel) * inv_d * inv_d * dfn - inv_d * dfiso)
+    dfiso = 0.0 if floored else 2.0 * c0 * (x - 1.0) * (1.0 / lce_opt)
+    # normalised force fn = fce / (fmax q): 1/(fce + arel fq) and 1/(fq fiso) from one division
+    fq = fmax * q
+    den_c = fce + arel * fq
+    ffi = fq * fiso
+    inv_cf = 1.0 / (den_c * ffi)
+    inv_den_c = ffi * inv_cf
+    inv_ffi = den_c * inv_cf
+    rr = fce * inv_ffi
+    fn = rr * fiso
+    dfn = dfce * fiso * inv_ffi
+    inv_fiso = fq * inv_ffi
+    fa = fiso + arel
+    # concentric branch (eq. 16): v = brel (1 - (fiso + arel) / (fn + arel))
+    v_c = brel * (1.0 - fa * fq * inv_den_c)
+    dv_c = brel * fq * inv_den_c * (fa * inv_den_c * dfce - dfiso)
     # eccentric branch: hyperbola, continued linearly near the asymptote
     am1 = ecc_asym - 1.0
-    c = fiso * am1 * brel / (ecc_slope * (fiso + arel))
-    rr = fn / fiso
     r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * am1
     lin = rr >= r_sw
     rg = r_sw if lin else rr
-    inv_g = 1.0 / (ecc_asym - rg)
-    dv_dfn = c * am1 * inv_g * inv_g / fiso
-    dc = am1 * brel * arel / (ecc_slope * (fiso + arel) ** 2)
+    g_den = ecc_asym - rg
+    inv_fg = 1.0 / (fa * g_den)
+    inv_fa = g_den * inv_fg
+    inv_g = fa * inv_fg
+    k_ecc = am1 * brel * (1.0 / ecc_slope)
+    c = fiso * k_ecc * inv_fa
+    dv_dfn = c * am1 * inv_g * inv_g * inv_fiso
+    dc = k_ecc * arel * inv_fa * inv_fa
     v_e = c * (am1 * inv_g - 1.0) + (dv_dfn * (fn - r_sw * fiso) if lin else 0.0)
     dv_e = dv_dfn * dfn + (0.0 if lin else (dc * (am1 * inv_g - 1.0) - dv_dfn * rr) * dfiso)
     conc = fn <= fiso

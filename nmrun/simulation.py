@@ -24,6 +24,7 @@ from nmrun.metabolism import (
     PI_RISE_FORMS,
     PROTON_COEF_FORMS,
     h2po4_mM,
+    ph_power,
     proton_coefficient_norm,
 )
 from nmrun.muscle import (
@@ -64,6 +65,13 @@ class NumericalFault(RuntimeError):
 
 def _polyexp(c: PolyExp) -> list[float]:
     return [c.c0, c.c1, c.c2, c.exp_amplitude, c.exp_rate]
+
+
+def complete_samples(fault_step: int, stride: int) -> int:
+    """Samples written before a fault at step ``fault_step`` (0-based; that step did not
+    complete). Sample 0 is the initial state; sample j is written at the end of step
+    j*stride - 1, so samples 0 .. fault_step // stride are complete."""
+    return fault_step // stride + 1
 
 
 def pack_scalars(p: Params, u: UnitTable, dt_s: float, metabolic_substeps: int = 1) -> np.ndarray:
@@ -120,6 +128,9 @@ def pack_scalars(p: Params, u: UnitTable, dt_s: float, metabolic_substeps: int =
     v[K.P_THETA_NORM] = proton_coefficient_norm(
         me.ck_proton_coef_rest, me.ck_proton_pk, me.ph_rest, v[K.P_THETA_DEP]
     )
+    # 10**(pH - pK_x) = 10**(pH - pK) 10**(pK - pK_x): one exp per metabolic sub-step
+    v[K.P_THETA_YFAC] = 10.0 ** (me.pk_h2po4 - me.ck_proton_pk)
+    v[K.P_MOX_YFAC] = 10.0 ** (me.pk_h2po4 - me.oxidative_proton_pk)
     v[K.P_MOX_NORM] = proton_coefficient_norm(
         me.oxidative_proton_coef_rest, me.oxidative_proton_pk, me.ph_rest, v[K.P_MOX_DEP]
     )
@@ -154,6 +165,7 @@ def initial_state(p: Params, u: UnitTable, g: tuple[float, ...], ksee: np.ndarra
     x[K.X_LCE] = lce0
     x[K.X_PI] = p.metabolism.pi_rest_mM
     x[K.X_PH] = p.metabolism.ph_rest
+    x[K.X_PH_POWER] = ph_power(p.metabolism.ph_rest, p.metabolism.pk_h2po4)
     x[K.X_LIM] = activation_limit(
         h2po4_mM(p.metabolism.pi_rest_mM, p.metabolism.ph_rest, p.metabolism.pk_h2po4),
         p.fatigue.intercept,
@@ -349,7 +361,7 @@ class BatchSimulation:
                     "became non-finite or left its physical range",
                     (step + 1) * dt, unit + 1, K.FAULT_VARS[var],
                 )
-                n_ok = (step + 1) // grid.stride  # samples 0 .. n_ok - 1 are complete
+                n_ok = complete_samples(step, grid.stride)
                 fault.partial = self._results(
                     grid, tables, P, ts, uo, seg, n_ok, only=b
                 )[0]

@@ -728,3 +728,55 @@ def test_analytic_muscle_rate_equals_the_hill_equations():
             assert b == a
             n_checked += 1
     assert n_checked == 300
+
+
+def test_analytic_muscle_slopes_equal_finite_differences():
+    """The CE-rate slope the linearly-implicit step uses, and the SEE-force slope behind the
+    first-order force update, equal central differences of the rate and force themselves,
+    in the taut-tendon concentric and hyperbolic eccentric regions. In the linear
+    continuation near the eccentric asymptote the slope keeps only the dominant force
+    term (documented in ce_rate_slope_force): there it is within 3 %, which only changes
+    the damping of the implicit step, not the rate it integrates."""
+    import numpy as np
+
+    from nmrun.config import load_params
+    from nmrun.muscle import (
+        ECCENTRIC_LINEAR_FROM,
+        ce_rate,
+        ce_rate_slope_force,
+        cos_pennation,
+        equilibrium_lce_m,
+        force_length,
+        geometry,
+        see_force_N,
+        see_stiffness_N_per_m2,
+    )
+
+    m = load_params("young").muscle
+    r_linear = 1.0 + ECCENTRIC_LINEAR_FROM * (m.eccentric_force_asymptote - 1.0)
+    g = np.array(geometry(m))
+    fmax = 20.0
+    ksee = float(see_stiffness_N_per_m2(fmax, m.tendon_slack_m, m.tendon_strain_at_fmax))
+    h = 1e-8
+    n_conc = n_ecc = n_lin = 0
+    for q in (0.02, 0.3, 1.0):
+        le = equilibrium_lce_m(fmax, ksee, q, tuple(g))
+        for dl in (-2e-3, -1e-3, -3e-4, 3e-4, 1e-3, 2e-3):
+            lce = le + dl
+            f, df, fsee, dfsee = ce_rate_slope_force(lce, q, fmax, 0.17, 2.45, ksee, g)
+            fd = (ce_rate(lce + h, q, fmax, 0.17, 2.45, ksee, g)
+                  - ce_rate(lce - h, q, fmax, 0.17, 2.45, ksee, g)) / (2 * h)
+            fn_over_fiso = fsee / cos_pennation(lce, g[3]) / (fmax * q) / force_length(
+                lce, g[0], g[1], g[2]
+            )
+            linear = fn_over_fiso > r_linear
+            n_lin += linear
+            assert df == pytest.approx(fd, rel=3e-2 if linear else 1e-6)
+
+            def see(x):
+                return see_force_N(x, cos_pennation(x, g[3]), g[4], g[5], ksee)
+
+            assert dfsee == pytest.approx((see(lce + h) - see(lce - h)) / (2 * h), rel=1e-5)
+            n_conc += f < 0.0  # CE shortening (concentric): too long for the SEE force
+            n_ecc += f > 0.0
+    assert n_conc >= 6 and n_ecc - n_lin >= 3 and n_lin >= 3

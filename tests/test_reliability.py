@@ -153,3 +153,14 @@ def test_read_only_output_directory_is_refused(tmp_path):
         assert proc.returncode == 2 and "not writable" in proc.stderr
     finally:
         ro.chmod(0o755)
+
+
+def test_partial_trace_keeps_every_completed_sample():
+    """Sample j is written at the end of step j*stride - 1: a fault in step 0 still keeps
+    the initial sample, and a fault just after a sample keeps that sample."""
+    from nmrun.simulation import complete_samples
+
+    assert complete_samples(0, 10) == 1
+    assert complete_samples(9, 10) == 1  # sample 1 would have been written by step 9
+    assert complete_samples(10, 10) == 2
+    assert complete_samples(5, 1) == 6
