@@ -278,13 +278,17 @@ def unit_tendon_force_N(lce_m: float, ksee: float, g) -> float:
 
 
 def equilibrium_lce_m(fmax_N: float, ksee: float, q: float, g: tuple[float, ...]) -> float:
-    """CE length at which SEE and CE forces balance at constant activation q (isometric rest)."""
-    from scipy.optimize import brentq  # imported here: scipy.optimize costs 0.2 s at start-up
+    """CE length at which SEE and CE forces balance at constant activation q (isometric rest).
 
+    Bisection to the last floating-point digit on a bracket where the imbalance changes sign
+    (``fce - fmax q f_iso`` rises monotonically with lce in this range). Written out rather
+    than taken from scipy.optimize, whose import alone costs ~36 MB and 0.2 s in a process
+    that otherwise never needs it.
+    """
     s_pen, l_mt, l_slack = g[G_S_PEN], g[G_L_MT], g[G_L_SLACK]
     free_len = l_mt - l_slack
-    hi = math.sqrt(free_len**2 + s_pen**2)  # sel = 0 here
-    sel_big = 2.0 * math.sqrt(fmax_N / ksee)  # fsee = 4 fmax
+    hi = math.sqrt(free_len**2 + s_pen**2)  # sel = 0 here: imbalance < 0
+    sel_big = 2.0 * math.sqrt(fmax_N / ksee)  # fsee = 4 fmax: imbalance > 0
     lo = math.sqrt(max(free_len - sel_big, 1e-6) ** 2 + s_pen**2)
 
     def imbalance(lce: float) -> float:
@@ -292,4 +296,14 @@ def equilibrium_lce_m(fmax_N: float, ksee: float, q: float, g: tuple[float, ...]
         fce = see_force_N(lce, cp, l_mt, l_slack, ksee) / cp
         return fce - fmax_N * q * force_length(lce, g[G_LCE_OPT], g[G_C0], g[G_FISO_MIN])
 
-    return float(brentq(imbalance, lo, hi, xtol=1e-14, rtol=1e-12))
+    f_lo, f_hi = imbalance(lo), imbalance(hi)
+    if not (f_lo > 0.0 > f_hi):
+        raise ValueError(f"no CE equilibrium in [{lo}, {hi}] m (imbalance {f_lo}, {f_hi} N)")
+    while True:
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:  # the bracket is two adjacent floats
+            return mid
+        if imbalance(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
