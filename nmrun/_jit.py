@@ -14,7 +14,9 @@
 from __future__ import annotations
 
 import hashlib
+import importlib.abc
 import os
+import sys
 from pathlib import Path
 
 import numba
@@ -52,7 +54,66 @@ def cache_dir() -> Path:
 numba.config.CACHE_DIR = str(cache_dir())
 
 
+def prefer_512_bit_vectors() -> bool:
+    """On a CPU with AVX-512, let LLVM vectorise with 512-bit registers.
+
+    LLVM's tuning for recent Intel server CPUs keeps loops at 256 bits ("prefer-256-bit",
+    against the clock penalty of early AVX-512 parts). nmrun's unit loops are
+    compute-bound and ~13 % faster at 512 bits on the 2-core Xeon we benchmark
+    (bench/run.py). numba reads ``numba.config.CPU_FEATURES`` when it first creates its
+    code generator, so this applies to every numba function compiled in the process, and
+    the compile cache keys entries by these features. Nothing is changed without AVX-512,
+    or when the user has chosen ``NUMBA_CPU_FEATURES`` / ``NUMBA_CPU_NAME`` themselves.
+    Returns whether the setting was applied.
+    """
+    if numba.config.CPU_FEATURES is not None or numba.config.CPU_NAME is not None:
+        return False
+    import llvmlite.binding as llvm
+
+    features = llvm.get_host_cpu_features()
+    if not features.get("avx512f", False):
+        return False
+    numba.config.CPU_FEATURES = features.flatten() + ",-prefer-256-bit"
+    return True
+
+
+prefer_512_bit_vectors()
+
 jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # For small branch-free per-unit functions in the kernel's hot loop: inlined at numba's IR
 # level, so LLVM sees one loop body and can vectorise it across units (AVX).
 jit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+
+
+class _HiddenModules(importlib.abc.MetaPathFinder):
+    """An import hook under which the named modules cannot be imported."""
+
+    def __init__(self, names: frozenset[str]):
+        self.names = names
+
+    def find_spec(self, name: str, path: object = None, target: object = None) -> None:
+        if name in self.names:
+            raise ModuleNotFoundError(f"{name} is hidden while numba initialises", name=name)
+        return None
+
+
+def initialise_numba_without_blas() -> None:
+    """Initialise numba's CPU target with scipy.linalg hidden (the command line calls this).
+
+    The first time numba compiles or loads any function it checks for BLAS by importing
+    scipy.linalg, which pulls in scipy's array-API layer, numpy.f2py, numpy.testing and
+    unittest: ~17 MB of resident memory and ~0.15 s. nmrun's kernels use no BLAS
+    (no np.dot, no np.linalg), so the check is made to fail; numba then only disables its
+    own BLAS-backed functions in this process. scipy.linalg itself imports normally
+    afterwards. A no-op when numba is already initialised.
+    """
+    if "numba.np.arraymath" in sys.modules:
+        return
+    hook = _HiddenModules(frozenset({"scipy.linalg"}))
+    sys.meta_path.insert(0, hook)
+    try:
+        from numba.core.registry import cpu_target
+
+        cpu_target.target_context.refresh()
+    finally:
+        sys.meta_path.remove(hook)

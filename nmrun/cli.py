@@ -31,14 +31,23 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
+# Commands that only read or print files: they never need numba's compiler.
+NO_ENGINE_COMMANDS = frozenset({"params", "protocols"})
+
+
 @app.callback()
 def main(
+    ctx: typer.Context,
     version: Annotated[
         bool,
         typer.Option("--version", callback=_version, is_eager=True, help="Print the version."),
     ] = False,
 ) -> None:
     """nmrun: neuromuscular function and fatigue, young vs old."""
+    if ctx.invoked_subcommand not in NO_ENGINE_COMMANDS:
+        from nmrun._jit import initialise_numba_without_blas
+
+        initialise_numba_without_blas()
 
 
 def fail(message: str, code: int = 2) -> None:

@@ -123,3 +123,24 @@ def test_version_and_cite(tmp_path):
     assert run(["--version"], tmp_path).stdout.startswith("nmrun ")
     cite = run(["simulate", "--cite"], tmp_path).stdout
     assert "Fuglevand" in cite and "van Soest" in cite
+
+
+def test_simulate_process_does_not_load_scipy_linalg(tmp_path):
+    """The command line initialises numba with scipy.linalg hidden (its BLAS check costs
+    ~17 MB); the run still works and scipy.linalg still imports afterwards."""
+    code = (
+        "import runpy, sys\n"
+        "sys.argv = ['nmrun', 'simulate', '-q', '--protocol', 'h1_step_5s', '--out', 'a.h5']\n"
+        "try:\n"
+        "    runpy.run_module('nmrun', run_name='__main__', alter_sys=True)\n"
+        "except SystemExit as e:\n"
+        "    assert not e.code, e.code\n"
+        "assert 'scipy.linalg' not in sys.modules\n"
+        "import scipy.linalg\n"
+        "print(scipy.linalg.solve([[2.0]], [4.0])[0])\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "2.0"
+    assert (tmp_path / "a.h5").exists()

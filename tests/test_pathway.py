@@ -685,6 +685,33 @@ def test_every_jitted_module_keys_the_compile_cache():
     assert jitted <= set(_jit.JIT_MODULES), jitted - set(_jit.JIT_MODULES)
 
 
+class _Features(dict):
+    def flatten(self) -> str:
+        return ",".join(("+" if v else "-") + k for k, v in self.items())
+
+
+@pytest.mark.parametrize("avx512", [True, False])
+def test_512_bit_vectors_only_with_avx512_and_no_user_choice(monkeypatch, avx512):
+    import llvmlite.binding
+    import numba
+
+    from nmrun import _jit
+
+    fake = _Features(avx2=True, avx512f=avx512)
+    monkeypatch.setattr(llvmlite.binding, "get_host_cpu_features", lambda: fake)
+    monkeypatch.setattr(numba.config, "CPU_NAME", None)
+    monkeypatch.setattr(numba.config, "CPU_FEATURES", None)
+    assert _jit.prefer_512_bit_vectors() is avx512
+    if avx512:
+        assert numba.config.CPU_FEATURES == "+avx2,+avx512f,-prefer-256-bit"
+    else:
+        assert numba.config.CPU_FEATURES is None
+    # a choice the user made (NUMBA_CPU_FEATURES / NUMBA_CPU_NAME) is left alone
+    monkeypatch.setattr(numba.config, "CPU_FEATURES", "+avx2")
+    assert _jit.prefer_512_bit_vectors() is False
+    assert numba.config.CPU_FEATURES == "+avx2"
+
+
 def test_analytic_muscle_rate_equals_the_hill_equations():
     """The kernel's branch-free, analytic CE rate (inside ce_step_vector) equals ce_rate,
     written directly from eq. 14-20 and the Hill branches, across slack/taut tendon,
