@@ -50,6 +50,8 @@ def machine() -> dict[str, object]:
         "numba": numba.__version__,
         "numpy": np.__version__,
         "numba_threads": numba.get_num_threads(),
+        "vectors_512_bit": bool(numba.config.CPU_FEATURES
+                                and "-prefer-256-bit" in numba.config.CPU_FEATURES),
         "nmrun": __version__,
     }
 
@@ -132,7 +134,31 @@ def bench_batch(sizes: list[int]) -> list[dict[str, float]]:
     return out
 
 
+PRINT_HWM = """
+hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0]
+print(int(hwm.split()[1]))
+"""
+# The resident memory of numba itself, as nmrun's command line sets it up (scipy.linalg hidden
+# while numba initialises its CPU target): the floor under any numba-based simulate.
+NUMBA_FLOOR = """
+import importlib.abc, sys
+import numpy, numba
+class Hide(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "scipy.linalg":
+            raise ModuleNotFoundError(name)
+hook = Hide(); sys.meta_path.insert(0, hook)
+from numba.core.registry import cpu_target
+cpu_target.target_context.refresh()
+sys.meta_path.remove(hook)
+"""
+
+
 def bench_memory() -> dict[str, float]:
+    _w, out = child(NUMBA_FLOOR + PRINT_HWM)
+    numba_floor = int(out.split()[-1]) / 1024.0
+    _w, out = child("import numpy\n" + PRINT_HWM)
+    numpy_floor = int(out.split()[-1]) / 1024.0
     with tempfile.TemporaryDirectory() as d:
         cwd = Path(d)
         base = ["simulate", "-q"]
@@ -145,6 +171,8 @@ def bench_memory() -> dict[str, float]:
         "simulate_rss_MB": rss, "simulate_wall_s": wall,
         "simulate_save_units_rss_MB": rss_u, "simulate_save_units_wall_s": wall_u,
         "cli_startup_wall_s": wall_h,
+        "python_numpy_rss_MB": numpy_floor,
+        "python_numpy_numba_rss_MB": numba_floor,
     }
 
 
@@ -257,6 +285,9 @@ def print_table(r: dict) -> None:
          ""),
         ("nmrun --version wall (import cost)", f"{mem['cli_startup_wall_s']:.2f} s", ""),
         ("peak RSS, nmrun --version (imports only)", f"{mem['cli_version_rss_MB']:.0f} MB", ""),
+        ("  of which python + numpy", f"{mem['python_numpy_rss_MB']:.0f} MB", ""),
+        ("  python + numpy + numba, initialised (floor)",
+         f"{mem['python_numpy_numba_rss_MB']:.0f} MB", ""),
         ("fast kernel vs Radau reference, max |dT|",
          f"{r['accuracy']['fast_vs_reference_max_pct_mvc']:.3f} % MVC", "<= 1 %"),
         ("dt 1 ms vs 0.1 ms (12 s MVC), max |dT|",

@@ -83,6 +83,9 @@ jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # For small branch-free per-unit functions in the kernel's hot loop: inlined at numba's IR
 # level, so LLVM sees one loop body and can vectorise it across units (AVX).
 jit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+# For sums over units (the tendon force): reassociation lets LLVM add
+# in SIMD lanes; the result differs from a serial sum only in the last bits.
+jit_reassoc = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
 
 
 class _HiddenModules(importlib.abc.MetaPathFinder):

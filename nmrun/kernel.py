@@ -22,7 +22,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from nmrun._jit import jit
+from nmrun._jit import jit, jit_reassoc
 from nmrun.activation import activation_step, advance_counter, pulse_on
 from nmrun.controller import excitation_update
 from nmrun.fatigue import activation_limit, limited_activation
@@ -274,7 +274,7 @@ def unit_metabolism_step(
     return pi_new, ph_new, y_new, lim
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
+@jit_reassoc
 def tendon_force_sum_N(fsee_N):
     """F_t = sum of the unit SEE forces. Reassociation lets the compiler add in SIMD lanes
     (partial sums; differs from a serial sum only in the last bits)."""
