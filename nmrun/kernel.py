@@ -6,7 +6,7 @@ Arrays (B = batch, N = units):
 * ``G[B, NG]``   shared muscle geometry (see :func:`nmrun.muscle.geometry`),
 * ``U[B, NU, N]`` per-unit constants (``U_*``),
 * ``X[B, NX, N]`` per-unit state (``X_*``), ``Z[B, NZ]`` per-item state (``Z_*``),
-* ``TS[B, n_samples, NS]`` whole-muscle series (``S_*``), ``UO[B, n_samples, NUO, N]``
+* ``TS[B, n_samples, NS]`` whole-muscle series (``S_*``), ``UO[B, NUO, n_samples, N]``
   per-unit series (empty unless units are saved), ``SEG[B, n_contractions, NSEG]``
   per-contraction results computed at full time resolution.
 
@@ -184,10 +184,10 @@ def _write_sample(b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_unit
         )
         nrec += X[b, X_RECRUITED, m]
         if save_units and need_units:
-            uo[b, j, UO_ACT, m] = X[b, X_ACT, m]
-            uo[b, j, UO_FR, m] = X[b, X_FR, m]
-            uo[b, j, UO_PI, m] = pi
-            uo[b, j, UO_PH, m] = ph
+            uo[b, UO_ACT, j, m] = X[b, X_ACT, m]
+            uo[b, UO_FR, j, m] = X[b, X_FR, m]
+            uo[b, UO_PI, j, m] = pi
+            uo[b, UO_PH, j, m] = ph
     torque = Z[b, Z_TORQUE]
     if need_units:
         ts[b, j, S_TORQUE] = torque
@@ -413,7 +413,7 @@ def advance_one(
         if save_units and sample_now:
             j_out = (k + 1) // stride
             for m in range(n):
-                uo[b, j_out, UO_FORCE, m] = fsee_v[m]
+                uo[b, UO_FORCE, j_out, m] = fsee_v[m]
         if met_now:
             for m in range(n):
                 pi_new, ph_new, y_new, lim_new = unit_metabolism_step(

@@ -304,7 +304,9 @@ class BatchSimulation:
         Z[:, K.Z_CONTRACTION] = -1.0
         ns_out = grid.n_samples
         ts = np.zeros((nb, ns_out, K.NS))
-        uo = np.zeros((nb, ns_out if self.save_units else 0, K.NUO, n), dtype=np.float32)
+        # per-unit series [item, variable, sample, unit]: each variable's block is contiguous, so
+        # results are views (no second copy of the largest array)
+        uo = np.zeros((nb, K.NUO, ns_out if self.save_units else 0, n), dtype=np.float32)
         seg = np.zeros((nb, grid.n_contractions, K.NSEG))
         mode0, value0 = int(grid.mode[0]), float(grid.value[0])
         for b in range(nb):
@@ -325,7 +327,7 @@ class BatchSimulation:
                 target0 = value0
             K.write_initial_sample(b, P, U, X, Z, ts, uo, self.save_units, target0, ft0)
             if self.save_units:
-                uo[b, 0, K.UO_FORCE] = f0
+                uo[b, K.UO_FORCE, 0] = f0
         use_parallel = nb > 1 if parallel is None else parallel
         advance = K.advance_batch if use_parallel else K.advance_serial
         chunk = max(grid.stride, int(round(chunk_s / dt)) // grid.stride * grid.stride)
@@ -388,7 +390,7 @@ class BatchSimulation:
             unit_series = None
             if self.save_units:
                 unit_series = {
-                    name: uo[b, :n_samples, i, :].copy()
+                    name: uo[b, i, :n_samples]
                     for i, (name, _u, _d) in enumerate(K.UNIT_SERIES)
                 }
             results.append(
