@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 
 from nmrun import kernel as K
@@ -331,6 +332,23 @@ class BatchSimulation:
         use_parallel = nb > 1 if parallel is None else parallel
         advance = K.advance_batch if use_parallel else K.advance_serial
         chunk = max(grid.stride, int(round(chunk_s / dt)) // grid.stride * grid.stride)
+        # batch items go to threads one at a time, not in one static block per thread: a
+        # thread slowed by the rest of the machine then does not hold up the others
+        previous_chunksize = numba.set_parallel_chunksize(1) if use_parallel else None
+        try:
+            self._advance(advance, grid, dt, chunk, P, G, U, X, Z, ts, uo, seg, tables, progress)
+        finally:
+            if previous_chunksize is not None:
+                numba.set_parallel_chunksize(previous_chunksize)
+        return self._results(grid, tables, P, ts, uo, seg, ns_out)
+
+    def _advance(
+        self, advance: Any, grid: Grid, dt: float, chunk: int, P: np.ndarray, G: np.ndarray,
+        U: np.ndarray, X: np.ndarray, Z: np.ndarray, ts: np.ndarray, uo: np.ndarray,
+        seg: np.ndarray, tables: list[UnitTable], progress: ProgressFn | None,
+    ) -> None:
+        """Step the kernel over the grid in chunks; a numerical fault raises with the
+        partial trace."""
         k0 = 0
         while k0 < grid.n_steps:
             k1 = min(grid.n_steps, k0 + chunk)
@@ -372,7 +390,6 @@ class BatchSimulation:
             k0 = k1
             if progress is not None:
                 progress(k0 * dt, grid.duration_s)
-        return self._results(grid, tables, P, ts, uo, seg, ns_out)
 
     def _results(
         self, grid: Grid, tables: list[UnitTable], P: np.ndarray, ts: np.ndarray,
