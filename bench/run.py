@@ -91,6 +91,21 @@ def rss_of_command(args: list[str], cwd: Path) -> tuple[float, float]:
     return wall, kb / 1024.0
 
 
+def speed_check() -> float:
+    """Seconds for a fixed numpy workload (exp and sum of 100 k floats, 400 times, best of 3).
+
+    Measured at the start and the end of the benchmark: a virtual machine's speed can
+    drift by more than the differences being measured, and this shows by how much."""
+    x = np.linspace(0.0, 1.0, 100_000)
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(400):
+            float(np.exp(x).sum())
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def bench_jit() -> dict[str, float]:
     code = (
         "import time; t=time.perf_counter(); import nmrun; "
@@ -246,6 +261,7 @@ def main() -> None:
     args = ap.parse_args()
     sizes = [1, 8, 32] if args.quick else [1, 8, 64, 256]
     res: dict[str, object] = {"machine": machine(), "quick": args.quick}
+    speed_start = speed_check()
     steps = [
         ("jit", bench_jit),
         ("single_run", lambda: bench_single(3 if args.quick else 5)),
@@ -258,6 +274,7 @@ def main() -> None:
         t0 = time.perf_counter()
         res[name] = fn()
         print(f"[{name} done in {time.perf_counter() - t0:.1f} s]", file=sys.stderr)
+    res["speed_check_s"] = {"start": speed_start, "end": speed_check()}
     args.out.write_text(json.dumps(res, indent=2) + "\n")
     print_table(res)
     print(f"\nwritten {args.out}")
@@ -268,6 +285,8 @@ def print_table(r: dict) -> None:
     print(f"nmrun {m['nmrun']} benchmark on {m['cpu']} ({m['cores']} cores), "
           f"Python {m['python']}, numba {m['numba']}")
     rows = [
+        ("machine speed check (fixed numpy work), start / end",
+         f"{r['speed_check_s']['start']:.3f} / {r['speed_check_s']['end']:.3f} s", ""),
         ("JIT compile, cold (import + compile + tiny run)", f"{r['jit']['cold_compile_s']:.2f} s",
          ""),
         ("cache load, warm (import + cached kernel + tiny run)",
