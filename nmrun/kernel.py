@@ -54,7 +54,7 @@ from nmrun.muscle import (
     G_Q_MIN,
     G_S_PEN,
     ce_step_vector,
-    velocity_activation_factor,
+    velocity_activation_factors,
 )
 from nmrun.protocol import (
     MODE_EXCITATION,
@@ -161,7 +161,9 @@ PH_FAULT_MAX = 9.0
 
 
 @jit
-def _write_sample(b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_units):
+def _write_sample(
+    b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_units, act_v, fr_v, rec_v, gact_v
+):
     n = X.shape[2]
     pi_w = 0.0
     ph_w = 0.0
@@ -177,15 +179,15 @@ def _write_sample(b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_unit
         pi_w += w * pi
         ph_w += w * ph
         h2_w += w * h2po4_from_power_mM(pi, X[b, X_PH_POWER, m])
-        act_w += w * X[b, X_ACT, m]
+        act_w += w * act_v[m]
         lim_w += w * X[b, X_LIM, m]
         gly_w += w * glycolysis_rate_mM_per_s(
-            X[b, X_GACT, m], U[b, U_L0, m], pi, P[b, P_PI_REST], P[b, P_KM]
+            gact_v[m], U[b, U_L0, m], pi, P[b, P_PI_REST], P[b, P_KM]
         )
-        nrec += X[b, X_RECRUITED, m]
+        nrec += rec_v[m]
         if save_units and need_units:
-            uo[b, UO_ACT, j, m] = X[b, X_ACT, m]
-            uo[b, UO_FR, j, m] = X[b, X_FR, m]
+            uo[b, UO_ACT, j, m] = act_v[m]
+            uo[b, UO_FR, j, m] = fr_v[m]
             uo[b, UO_PI, j, m] = pi
             uo[b, UO_PH, j, m] = ph
     torque = Z[b, Z_TORQUE]
@@ -285,6 +287,17 @@ def tendon_force_sum_N(fsee_N):
 
 
 @jit
+def _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v):
+    """Store the per-unit state advance_one holds in separate arrays back into X."""
+    X[b, X_RECRUITED] = rec_v
+    X[b, X_COUNTER] = cnt_v
+    X[b, X_FR] = fr_v
+    X[b, X_ACT] = act_v
+    X[b, X_GACT] = gact_v
+    X[b, X_QSUM] = qsum_v
+
+
+@jit
 def _fault(b, Z, k, m, var):
     Z[b, Z_FAULT_STEP] = k
     Z[b, Z_FAULT_UNIT] = m
@@ -311,13 +324,17 @@ def advance_one(
     q_v = np.empty(n)
     fac_v = np.empty(n)
     fsee_v = np.empty(n)
-    rec_v = X[b, X_RECRUITED]
-    cnt_v = X[b, X_COUNTER]
-    fr_v = X[b, X_FR]
-    act_v = X[b, X_ACT]
+    # The state that pass 1 writes is held in separate arrays over the chunk and stored back
+    # into X on every exit: LLVM vectorises the pass only when the arrays it writes are
+    # separate allocations (as rows of one array, X, it runs its scalar fallback: 3.5x
+    # slower in isolation).
+    rec_v = X[b, X_RECRUITED].copy()
+    cnt_v = X[b, X_COUNTER].copy()
+    fr_v = X[b, X_FR].copy()
+    act_v = X[b, X_ACT].copy()
+    gact_v = X[b, X_GACT].copy()
+    qsum_v = X[b, X_QSUM].copy()
     lim_v = X[b, X_LIM]
-    gact_v = X[b, X_GACT]
-    qsum_v = X[b, X_QSUM]
     rt_v = U[b, U_RT]
     pfr_v = U[b, U_PFR]
     aon_v = U[b, U_ACT_ON]
@@ -372,7 +389,7 @@ def advance_one(
                 ct, p[P_RISE_FORM], p[P_RISE_P1], p[P_RISE_P2], p[P_RISE_P3]
             )
         pi_total = p[P_PI_TOTAL]
-        # pass 1 (per unit, branch-free): firing, pulses, activation, limit, f_ac, glycolysis
+        # pass 1 (per unit, branch-free): firing, pulses, activation, limit, glycolysis; then f_ac
         is_stim = mode == MODE_STIMULATE
         for m in range(n):
             # Step 2: firing rate
@@ -389,10 +406,10 @@ def advance_one(
             # Fatigue: H2PO4 limits activation (limit refreshed every metabolic sub-step)
             q = limited_activation(act, lim_v[m], q_min)
             q_v[m] = q
-            fac_v[m] = velocity_activation_factor(q, fac_form, fac_coef)
             # Step 4a (part): glycolytic activation follows the pulses every step
             gact_v[m] = activation_step(gact_v[m], stim, gly_on, gly_off)
             qsum_v[m] += q
+        velocity_activation_factors(q_v, fac_v, fac_form, fac_coef)
         # pass 2 (branch-free, vectorised): Step 4, CE length and SEE force of every unit;
         # a CE length that is not finite and positive is counted (an integer sum vectorises)
         n_bad = 0
@@ -407,6 +424,7 @@ def advance_one(
             for m in range(n):
                 if not (lce_v[m] > 0.0 and lce_v[m] < np.inf):
                     _fault(b, Z, k, m, 1)
+                    _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v)
                     return False
         # pass 3: tendon force, outputs, Pi and pH on the metabolic sub-step
         ft = tendon_force_sum_N(fsee_v)
@@ -420,11 +438,11 @@ def advance_one(
                     X[b, X_PI, m],
                     X[b, X_PH, m],
                     X[b, X_PH_POWER, m],
-                    X[b, X_GACT, m],
+                    gact_v[m],
                     U[b, U_L0, m],
-                    X[b, X_QSUM, m] / n_met,
+                    qsum_v[m] / n_met,
                     contracting,
-                    X[b, X_RECRUITED, m] > 0.0,
+                    rec_v[m] > 0.0,
                     slope,
                     rt,
                     X[b, X_REC_AMP, m],
@@ -432,13 +450,14 @@ def advance_one(
                     dt_met,
                     p,
                 )
-                X[b, X_QSUM, m] = 0.0
+                qsum_v[m] = 0.0
                 X[b, X_PI, m] = pi_new
                 X[b, X_PH, m] = ph_new
                 X[b, X_LIM, m] = lim_new
                 X[b, X_PH_POWER, m] = y_new
                 if not (np.isfinite(ph_new) and PH_FAULT_MIN < ph_new < PH_FAULT_MAX):
                     _fault(b, Z, k, m, 3)
+                    _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v)
                     return False
         torque = joint_torque_Nm(ft, p[P_LMA0], p[P_LMA_GAIN], p[P_FMAX_TOTAL])
         Z[b, Z_TORQUE] = torque
@@ -456,20 +475,25 @@ def advance_one(
         if sample_now or seg_end:
             j = (k + 1) // stride
             pi_w, ph_w, h2_w = _write_sample(
-                b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, sample_now
+                b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, sample_now, act_v, fr_v,
+                rec_v, gact_v,
             )
             if seg_end:
                 seg[b, c, SEG_PI] = pi_w
                 seg[b, c, SEG_PCR] = pi_total - pi_w
                 seg[b, c, SEG_PH] = ph_w
                 seg[b, c, SEG_H2PO4] = h2_w
+    _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v)
     return True
 
 
 @jit
 def write_initial_sample(b, P, U, X, Z, ts, uo, save_units, target, ft):
     """Sample 0: the resting state at t = 0."""
-    _write_sample(b, 0, ts, uo, X, Z, P, U, Z[b, Z_S], target, ft, save_units, True)
+    _write_sample(
+        b, 0, ts, uo, X, Z, P, U, Z[b, Z_S], target, ft, save_units, True, X[b, X_ACT],
+        X[b, X_FR], X[b, X_RECRUITED], X[b, X_GACT],
+    )
 
 
 @numba.njit(cache=True, parallel=True, nogil=True, error_model="numpy")

@@ -92,6 +92,27 @@ def velocity_activation_factor(q: float, form: float, coef: float) -> float:
 
 
 @jit
+def velocity_activation_factors(q: np.ndarray, out: np.ndarray, form: float, coef: float) -> None:
+    """:func:`velocity_activation_factor` of every unit, into ``out``.
+
+    The form is chosen once, outside the loop over units. Inside the loop (as the kernel
+    had it) the compiler vectorises by computing every branch for every unit and selecting,
+    which turns the Umberger branch into a scalar ``pow`` call per unit even when the van
+    Soest form is in use: that made the whole activation pass slower than scalar code.
+    """
+    n = q.shape[0]
+    if form == 0.0:
+        for m in range(n):
+            out[m] = min(1.0, coef * q[m])
+    elif form == 1.0:
+        for m in range(n):
+            out[m] = q[m] ** coef
+    else:
+        for m in range(n):
+            out[m] = 1.0
+
+
+@jit
 def hill_velocity_norm(
     fn: float, fiso: float, arel: float, brel: float, ecc_asym: float, ecc_slope: float
 ) -> float:
@@ -192,56 +213,66 @@ def ce_rate_slope_force_vector(
 
     Written without branches (both Hill branches are computed and one is selected) so that
     the kernel's loop over units, which inlines it, compiles to SIMD code. Divisions are
-    what the unit loop spends its time on, so pairs of reciprocals come from one division
-    (``1/a = b/(ab)``, ``1/b = a/(ab)``; every factor is O(1) to O(fmax), far from
-    overflow): four per unit-step instead of thirteen. Reciprocals of geometry constants
-    are loop-invariant and hoisted out of the unit loop by the compiler.
+    what the unit loop spends its time on, so every denominator is first written without
+    a division and all five reciprocals come from one (``1/a = b/(ab)``; the product stays
+    within about 1e-15 .. 1e5, far from underflow and overflow): with the step itself, two
+    divisions per unit-step instead of thirteen. Reciprocals of geometry constants are
+    loop-invariant and hoisted out of the unit loop by the compiler.
     """
     # pennation (eq. 17): w = lce cos(pen) = sqrt(lce**2 - s_pen**2), sine ratio capped
     l2 = lce_m * lce_m
     w = math.sqrt(max(l2 - s_pen * s_pen, l2 * (1.0 - MAX_PENNATION_SINE * MAX_PENNATION_SINE)))
-    inv_lw = 1.0 / (lce_m * w)
-    inv_l = w * inv_lw
-    inv_cp = l2 * inv_lw
-    r = min(s_pen * inv_l, MAX_PENNATION_SINE)
-    # SEE (eq. 18-19) and CE force along the fibres
+    # SEE (eq. 18-19)
     sel = l_mt - w - l_slack
     selp = sel if sel > 0.0 else 0.0
     fsee = ksee * selp * selp
-    dfsee = -2.0 * ksee * selp * inv_cp
-    dcp = r * r * inv_l * inv_cp
-    fce = fsee * inv_cp
-    dfce = (dfsee - fce * dcp) * inv_cp
     # force-length (eq. 14)
     x = lce_m * (1.0 / lce_opt)
     fiso_raw = c0 * x * x - 2.0 * c0 * x + c0 + 1.0
     floored = fiso_raw < fiso_min
     fiso = fiso_min if floored else fiso_raw
     dfiso = 0.0 if floored else 2.0 * c0 * (x - 1.0) * (1.0 / lce_opt)
-    # normalised force fn = fce / (fmax q): 1/(fce + arel fq) and 1/(fq fiso) from one division
     fq = fmax * q
-    den_c = fce + arel * fq
     ffi = fq * fiso
-    inv_cf = 1.0 / (den_c * ffi)
-    inv_den_c = ffi * inv_cf
-    inv_ffi = den_c * inv_cf
+    fa = fiso + arel
+    am1 = ecc_asym - 1.0
+    r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * am1
+    # Every denominator, free of divisions: the CE force fce = fsee lce / w along the fibres,
+    # so fce w = fsee lce; rr = fn / fiso = fce / ffi >= r_sw is tested as a product.
+    fce_w = fsee * lce_m
+    ffi_w = ffi * w
+    lin = fce_w >= r_sw * ffi_w
+    a1 = lce_m * w  # 1/lce = w/a1, 1/cos(pen) = lce**2/a1
+    a2 = fce_w + arel * fq * w  # (fce + arel fq) w
+    a3 = ffi  # fq fiso
+    a4 = fa  # fiso + arel
+    a5 = (ecc_asym - r_sw) * ffi_w if lin else ecc_asym * ffi_w - fce_w  # (A - rr) ffi w
+    # one division for all five reciprocals (prefix and suffix products of the others)
+    p12 = a1 * a2
+    p123 = p12 * a3
+    p1234 = p123 * a4
+    s45 = a4 * a5
+    s345 = a3 * s45
+    inv_all = 1.0 / (p1234 * a5)
+    inv_l = w * s345 * a2 * inv_all
+    inv_cp = l2 * s345 * a2 * inv_all
+    inv_den_c = w * a1 * s345 * inv_all  # 1/(fce + arel fq)
+    inv_ffi = p12 * s45 * inv_all
+    inv_fa = p123 * a5 * inv_all
+    inv_g = ffi_w * p1234 * inv_all  # 1/(A - rg)
+    r = min(s_pen * inv_l, MAX_PENNATION_SINE)
+    dfsee = -2.0 * ksee * selp * inv_cp
+    dcp = r * r * inv_l * inv_cp
+    fce = fsee * inv_cp
+    dfce = (dfsee - fce * dcp) * inv_cp
     rr = fce * inv_ffi
     fn = rr * fiso
     dfn = dfce * fiso * inv_ffi
     inv_fiso = fq * inv_ffi
-    fa = fiso + arel
     # concentric branch (eq. 16): v = brel (1 - (fiso + arel) / (fn + arel))
     v_c = brel * (1.0 - fa * fq * inv_den_c)
     dv_c = brel * fq * inv_den_c * (fa * inv_den_c * dfce - dfiso)
     # eccentric branch: hyperbola, continued linearly near the asymptote
-    am1 = ecc_asym - 1.0
-    r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * am1
-    lin = rr >= r_sw
-    rg = r_sw if lin else rr
-    g_den = ecc_asym - rg
-    inv_fg = 1.0 / (fa * g_den)
-    inv_fa = g_den * inv_fg
-    inv_g = fa * inv_fg
     k_ecc = am1 * brel * (1.0 / ecc_slope)
     c = fiso * k_ecc * inv_fa
     dv_dfn = c * am1 * inv_g * inv_g * inv_fiso

@@ -807,3 +807,18 @@ def test_analytic_muscle_slopes_equal_finite_differences():
             n_conc += f < 0.0  # CE shortening (concentric): too long for the SEE force
             n_ecc += f > 0.0
     assert n_conc >= 6 and n_ecc - n_lin >= 3 and n_lin >= 3
+
+
+@pytest.mark.parametrize("form", [0.0, 1.0, 2.0])
+def test_velocity_activation_factors_equal_the_scalar_form(form):
+    """The kernel's per-unit f_ac loop (form chosen outside the loop) gives exactly the
+    scalar eq. 15 of every form: van Soest, Umberger, none."""
+    import numpy as np
+
+    from nmrun.muscle import velocity_activation_factor, velocity_activation_factors
+
+    q = np.linspace(0.001, 1.0, 37)
+    out = np.empty_like(q)
+    velocity_activation_factors(q, out, form, 3.33 if form == 0.0 else 0.6)
+    expected = [velocity_activation_factor(v, form, 3.33 if form == 0.0 else 0.6) for v in q]
+    assert out.tolist() == expected
