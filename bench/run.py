@@ -295,8 +295,10 @@ def print_table(r: dict) -> None:
          f"{r['single_run']['median_s']:.3f} s", "<= 0.5 s (stretch 0.3 s)"),
     ]
     for b in r["batch"]:
-        rows.append((f"batched throughput, batch {b['batch']}, all cores",
-                     f"{b['runs_per_s']:.2f} runs/s", ">= 6 runs/s"))
+        serial = b["batch"] == 1  # a batch of one runs on the calling thread
+        rows.append((f"batched throughput, batch {b['batch']}, "
+                     + ("one thread" if serial else "all cores"),
+                     f"{b['runs_per_s']:.2f} runs/s", "" if serial else ">= 6 runs/s"))
     mem = r["memory"]
     rows += [
         ("peak RSS, default nmrun simulate", f"{mem['simulate_rss_MB']:.0f} MB", "<= 150 MB"),

@@ -59,12 +59,13 @@ def prefer_512_bit_vectors() -> bool:
 
     LLVM's tuning for recent Intel server CPUs keeps loops at 256 bits ("prefer-256-bit",
     against the clock penalty of early AVX-512 parts). nmrun's unit loops are
-    compute-bound and ~13 % faster at 512 bits on the 2-core Xeon we benchmark
-    (bench/run.py). numba reads ``numba.config.CPU_FEATURES`` when it first creates its
-    code generator, so this applies to every numba function compiled in the process, and
-    the compile cache keys entries by these features. Nothing is changed without AVX-512,
-    or when the user has chosen ``NUMBA_CPU_FEATURES`` / ``NUMBA_CPU_NAME`` themselves.
-    Returns whether the setting was applied.
+    compute-bound and ~27 % faster at 512 bits on the 2-core Xeon we benchmark
+    (bench/run.py: fatigue_6x12 0.22 -> 0.16 s). numba reads
+    ``numba.config.CPU_FEATURES`` when it first creates its code generator, so this
+    applies to every numba function compiled in the process, and the compile cache keys
+    entries by these features. Nothing is changed without AVX-512, or when the user has
+    chosen ``NUMBA_CPU_FEATURES`` / ``NUMBA_CPU_NAME`` themselves. Returns whether the
+    setting was applied.
     """
     if numba.config.CPU_FEATURES is not None or numba.config.CPU_NAME is not None:
         return False
