@@ -66,11 +66,15 @@ def child(code: str, env: dict[str, str] | None = None) -> tuple[float, str]:
     return time.perf_counter() - t0, proc.stdout
 
 
-def rss_of_command(args: list[str], cwd: Path) -> tuple[float, float]:
-    """Wall time and peak RSS (MB) of ``python -m nmrun ARGS`` in a fresh process.
+def rss_of_command(args: list[str], cwd: Path) -> tuple[float, float, float, float]:
+    """Wall time, peak RSS, and anonymous and file-backed RSS at exit (MB) of
+    ``python -m nmrun ARGS`` in a fresh process.
 
     The peak is the child's own VmHWM, read at its exit: getrusage/wait4 would report
-    the larger of the child and of this (forked) benchmark process.
+    the larger of the child and of this (forked) benchmark process. The file-backed part
+    is mostly shared-library code (libllvmlite.so); how much of it is resident depends on
+    the page cache (the kernel maps cached neighbours of each page it faults in), so the
+    same program shows a different RSS on a freshly installed copy of the same library.
     """
     code = (
         "import runpy, sys\n"
@@ -79,16 +83,16 @@ def rss_of_command(args: list[str], cwd: Path) -> tuple[float, float]:
         "    runpy.run_module('nmrun', run_name='__main__', alter_sys=True)\n"
         "except SystemExit as e:\n"
         "    assert not e.code, e.code\n"
-        "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0]\n"
-        "print('VMHWM', int(hwm.split()[1]))\n"
+        "st = dict(l.split()[:2] for l in open('/proc/self/status') if len(l.split()) > 1)\n"
+        "print('MEM', st['VmHWM:'], st['RssAnon:'], st['RssFile:'])\n"
     )
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f"{args} failed: {proc.stderr}")
-    kb = int(proc.stdout.split("VMHWM")[-1].split()[0])
-    return wall, kb / 1024.0
+    hwm, anon, file = (int(v) / 1024.0 for v in proc.stdout.split("MEM")[-1].split()[:3])
+    return wall, hwm, anon, file
 
 
 def speed_check() -> float:
@@ -178,12 +182,13 @@ def bench_memory() -> dict[str, float]:
         cwd = Path(d)
         base = ["simulate", "-q"]
         rss_of_command([*base, "--out", "warm.h5"], cwd)  # make sure the cache is warm
-        wall, rss = rss_of_command([*base, "--out", "a.h5"], cwd)
-        wall_u, rss_u = rss_of_command([*base, "--save-units", "--out", "b.h5"], cwd)
-        wall_h, rss_h = rss_of_command(["--version"], cwd)
+        wall, rss, anon, file = rss_of_command([*base, "--out", "a.h5"], cwd)
+        wall_u, rss_u, _anon, _file = rss_of_command([*base, "--save-units", "--out", "b.h5"], cwd)
+        wall_h, rss_h, _anon, _file = rss_of_command(["--version"], cwd)
     return {
         "cli_version_rss_MB": rss_h,
         "simulate_rss_MB": rss, "simulate_wall_s": wall,
+        "simulate_rss_anon_at_exit_MB": anon, "simulate_rss_file_at_exit_MB": file,
         "simulate_save_units_rss_MB": rss_u, "simulate_save_units_wall_s": wall_u,
         "cli_startup_wall_s": wall_h,
         "python_numpy_rss_MB": numpy_floor,
@@ -302,6 +307,9 @@ def print_table(r: dict) -> None:
     mem = r["memory"]
     rows += [
         ("peak RSS, default nmrun simulate", f"{mem['simulate_rss_MB']:.0f} MB", "<= 150 MB"),
+        ("  at exit: anonymous / file-backed (shared libraries)",
+         f"{mem['simulate_rss_anon_at_exit_MB']:.0f} / "
+         f"{mem['simulate_rss_file_at_exit_MB']:.0f} MB", ""),
         ("peak RSS, nmrun simulate --save-units", f"{mem['simulate_save_units_rss_MB']:.0f} MB",
          ""),
         ("nmrun --version wall (import cost)", f"{mem['cli_startup_wall_s']:.2f} s", ""),
