@@ -101,15 +101,16 @@ def velocity_activation_factors(q: np.ndarray, out: np.ndarray, form: float, coe
     Soest form is in use: that made the whole activation pass slower than scalar code.
     """
     n = q.shape[0]
+    # the same scalar function in every loop, with the form a constant there
     if form == 0.0:
         for m in range(n):
-            out[m] = min(1.0, coef * q[m])
+            out[m] = velocity_activation_factor(q[m], 0.0, coef)
     elif form == 1.0:
         for m in range(n):
-            out[m] = q[m] ** coef
+            out[m] = velocity_activation_factor(q[m], 1.0, coef)
     else:
         for m in range(n):
-            out[m] = 1.0
+            out[m] = velocity_activation_factor(q[m], 2.0, coef)
 
 
 @jit
