@@ -29,6 +29,7 @@ _PKG = Path(__file__).resolve().parent
 JIT_MODULES = (
     "_jit.py",
     "slots.py",
+    "numerics.py",
     "model/activation.py",
     "model/controller.py",
     "model/fatigue.py",

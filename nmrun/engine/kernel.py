@@ -108,7 +108,42 @@ def recovery_coefficients(pi_peak_mM, p):
     return amp, max(rate, 0.0)
 
 
-@jit
+@jit_inline
+def metabolic_constants(p):
+    """The parameters of the metabolic step, read from ``p`` once per sub-step into a tuple
+    (values, not memory: the unit loop then loads nothing conditionally, which would keep
+    it from vectorising)."""
+    return (
+        p[L.P_PI_REST],
+        p[L.P_PI_TOTAL],
+        p[L.P_KM],
+        p[L.P_DRV_C0],
+        p[L.P_DRV_C1],
+        p[L.P_DRV_C2],
+        p[L.P_DRV_EA],
+        p[L.P_DRV_ER],
+        p[L.P_DRV_DEP],
+        p[L.P_THETA],
+        p[L.P_THETA_DEP],
+        p[L.P_THETA_YFAC],
+        p[L.P_THETA_NORM],
+        p[L.P_MOX],
+        p[L.P_MOX_DEP],
+        p[L.P_MOX_YFAC],
+        p[L.P_MOX_NORM],
+        p[L.P_PH_REST],
+        p[L.P_EFFLUX],
+        p[L.P_ATP_PER_H],
+        p[L.P_BETA_INH],
+        p[L.P_BETA_PI],
+        p[L.P_PK],
+        p[L.P_FAT_INT],
+        p[L.P_FAT_SLOPE],
+        p[L.P_FAT_ON],
+    )
+
+
+@jit_inline
 def unit_metabolism_step(
     pi,
     ph,
@@ -123,7 +158,8 @@ def unit_metabolism_step(
     rec_amp,
     rec_rate,
     dt_met,
-    p,
+    pcr_k,
+    mc,
 ):
     """Explicit step of one unit's Pi and pH over the metabolic sub-step.
 
@@ -131,24 +167,43 @@ def unit_metabolism_step(
     Pi buffer, theta and M: ``10**(pH - pK_x) = y 10**(pK - pK_x)``, the constant factor
     precomputed). During a protocol contraction Pi rises only in recruited units ("during
     muscle model activation", App. D IVb). Returns (Pi, pH, y, ActLim) at the end of the
-    sub-step.
+    sub-step. ``mc`` is :func:`metabolic_constants`; ``pcr_k`` the PCr exponent, passed
+    as a constant where it is 0.5 (see :func:`metabolism_pass`).
     """
-    pi_rest = p[L.P_PI_REST]
-    pi_total = p[L.P_PI_TOTAL]
-    gly = glycolysis_rate_mM_per_s(gact, l0, pi, pi_rest, p[L.P_KM])
+    (
+        pi_rest,
+        pi_total,
+        km,
+        drv_c0,
+        drv_c1,
+        drv_c2,
+        drv_ea,
+        drv_er,
+        drv_dep,
+        theta_rest,
+        theta_dep,
+        theta_yfac,
+        theta_norm,
+        mox_rest,
+        mox_dep,
+        mox_yfac,
+        mox_norm,
+        ph_rest,
+        efflux,
+        atp_per_h,
+        beta_inh,
+        beta_pi,
+        pk,
+        fat_int,
+        fat_slope,
+        fat_on,
+    ) = mc
+    gly = glycolysis_rate_mM_per_s(gact, l0, pi, pi_rest, km)
     if contracting:
         drive = 0.0
         if recruited:
-            drive = metabolic_drive(
-                q_mean,
-                p[L.P_DRV_C0],
-                p[L.P_DRV_C1],
-                p[L.P_DRV_C2],
-                p[L.P_DRV_EA],
-                p[L.P_DRV_ER],
-                p[L.P_DRV_DEP],
-            )
-        dpi = pi_contraction_rate(slope, drive, pi, pi_rest, pi_total, p[L.P_PCR_K])
+            drive = metabolic_drive(q_mean, drv_c0, drv_c1, drv_c2, drv_ea, drv_er, drv_dep)
+        dpi = pi_contraction_rate(slope, drive, pi, pi_rest, pi_total, pcr_k)
         oxid = 0.0
     else:
         if pi > pi_rest:
@@ -159,23 +214,19 @@ def unit_metabolism_step(
             dpi = 0.0
         oxid = max(0.0, -dpi - gly)
     # metabolism.proton_coefficient from the carried y (same formula)
-    theta = p[L.P_THETA]
-    if p[L.P_THETA_DEP] != 0.0:
-        theta = proton_coefficient_from_power(
-            y * p[L.P_THETA_YFAC], p[L.P_THETA_NORM], p[L.P_THETA_DEP]
-        )
-    mox = p[L.P_MOX]
-    if p[L.P_MOX_DEP] != 0.0:
-        mox = proton_coefficient_from_power(y * p[L.P_MOX_YFAC], p[L.P_MOX_NORM], p[L.P_MOX_DEP])
-    eff = proton_efflux_mM_per_s(ph, p[L.P_PH_REST], p[L.P_EFFLUX])
-    net = net_proton_rate_mM_per_s(gly, dpi, oxid, theta, mox, eff, p[L.P_ATP_PER_H])
-    beta = buffer_capacity_from_power_mM_per_pH(pi, y, p[L.P_BETA_INH], p[L.P_BETA_PI])
+    theta = theta_rest
+    if theta_dep != 0.0:
+        theta = proton_coefficient_from_power(y * theta_yfac, theta_norm, theta_dep)
+    mox = mox_rest
+    if mox_dep != 0.0:
+        mox = proton_coefficient_from_power(y * mox_yfac, mox_norm, mox_dep)
+    eff = proton_efflux_mM_per_s(ph, ph_rest, efflux)
+    net = net_proton_rate_mM_per_s(gly, dpi, oxid, theta, mox, eff, atp_per_h)
+    beta = buffer_capacity_from_power_mM_per_pH(pi, y, beta_inh, beta_pi)
     ph_new = ph - net / beta * dt_met
     pi_new = min(max(pi + dpi * dt_met, pi_rest), pi_total)
-    y_new = ph_power(ph_new, p[L.P_PK])
-    lim = activation_limit(
-        h2po4_from_power_mM(pi_new, y_new), p[L.P_FAT_INT], p[L.P_FAT_SLOPE], p[L.P_FAT_ON]
-    )
+    y_new = ph_power(ph_new, pk)
+    lim = activation_limit(h2po4_from_power_mM(pi_new, y_new), fat_int, fat_slope, fat_on)
     return pi_new, ph_new, y_new, lim
 
 
@@ -366,9 +417,16 @@ def hot_units(q_v, settled_v, q_min, n_hot):
 
 
 @jit_inline
-def metabolism_pass(b, X, U, p, gact_v, qsum_v, rec_v, n_met, contracting, slope, rt, dt_met):
-    """Step 4a, per unit, at the end of a metabolic sub-step. Returns the first unit whose
-    pH left its range, or -1."""
+def metabolism_units(
+    X, U, p, b, gact_v, qsum_v, rec_v, n_met, contracting, slope, rt, dt_met, pcr_k, met_v
+):
+    """Step 4a for every unit into the arrays ``met_v`` (Pi, pH, 10**(pH - pK), ActLim),
+    branch-free so that the loop vectorises (the new state goes to separate arrays, not
+    into the rows of ``X`` it reads: see docs/performance.md, "Two traps"). Returns the
+    number of units whose pH left its range."""
+    pi_v, ph_v, y_v, lim_v = met_v
+    mc = metabolic_constants(p)
+    n_bad = 0
     for m in range(X.shape[2]):
         pi_new, ph_new, y_new, lim_new = unit_metabolism_step(
             X[b, L.X_PI, m],
@@ -384,14 +442,46 @@ def metabolism_pass(b, X, U, p, gact_v, qsum_v, rec_v, n_met, contracting, slope
             X[b, L.X_REC_AMP, m],
             X[b, L.X_REC_RATE, m],
             dt_met,
-            p,
+            pcr_k,
+            mc,
         )
         qsum_v[m] = 0.0
-        X[b, L.X_PI, m] = pi_new
-        X[b, L.X_PH, m] = ph_new
-        X[b, L.X_LIM, m] = lim_new
-        X[b, L.X_PH_POWER, m] = y_new
-        if not (np.isfinite(ph_new) and L.PH_FAULT_MIN < ph_new < L.PH_FAULT_MAX):
+        pi_v[m] = pi_new
+        ph_v[m] = ph_new
+        y_v[m] = y_new
+        lim_v[m] = lim_new
+        n_bad += 0 if (L.PH_FAULT_MIN < ph_new < L.PH_FAULT_MAX) else 1
+    return n_bad
+
+
+@jit_inline
+def metabolism_pass(
+    b, X, U, p, gact_v, qsum_v, rec_v, n_met, contracting, slope, rt, dt_met, met_v
+):
+    """Step 4a, per unit, at the end of a metabolic sub-step. Returns the first unit whose
+    pH left its range (a NaN pH included), or -1.
+
+    The PCr exponent of the seed, 0.5, gets a loop of its own with the exponent a
+    constant: the compiler then keeps only the square root of ``pi_contraction_rate``
+    (a general power is a library call per unit, which would keep the loop scalar)."""
+    if p[L.P_PCR_K] == 0.5:
+        n_bad = metabolism_units(
+            X, U, p, b, gact_v, qsum_v, rec_v, n_met, contracting, slope, rt, dt_met, 0.5, met_v
+        )
+    else:
+        n_bad = metabolism_units(
+            X, U, p, b, gact_v, qsum_v, rec_v, n_met, contracting, slope, rt, dt_met,
+            p[L.P_PCR_K], met_v,
+        )  # fmt: skip
+    pi_v, ph_v, y_v, lim_v = met_v
+    X[b, L.X_PI] = pi_v
+    X[b, L.X_PH] = ph_v
+    X[b, L.X_PH_POWER] = y_v
+    X[b, L.X_LIM] = lim_v
+    if n_bad == 0:
+        return -1
+    for m in range(X.shape[2]):
+        if not (L.PH_FAULT_MIN < ph_v[m] < L.PH_FAULT_MAX):
             return m
     return -1
 
@@ -583,6 +673,8 @@ def advance_one(
     lim_v = X[b, L.X_LIM]
     q_v = np.empty(n)
     fac_v = np.empty(n)
+    # the metabolic pass's new per-unit state (Pi, pH, 10**(pH - pK), ActLim) of a sub-step
+    met_v = (np.empty(n), np.empty(n), np.empty(n), np.empty(n))
     # SEE forces and settled flags persist: a settled unit keeps its force from step to step
     fsee_v = X[b, L.X_FSEE].copy()
     settled_v = X[b, L.X_SETTLED].copy()
@@ -728,7 +820,7 @@ def advance_one(
                     ct, p[L.P_RISE_FORM], p[L.P_RISE_P1], p[L.P_RISE_P2], p[L.P_RISE_P3]
                 )
             bad = metabolism_pass(
-                b, X, U, p, gact_v, qsum_v, rec_v, n_met, contracting, slope, rt, dt_met
+                b, X, U, p, gact_v, qsum_v, rec_v, n_met, contracting, slope, rt, dt_met, met_v
             )
             if bad >= 0:
                 _fault(b, Z, k, bad, L.FAULT_PH)

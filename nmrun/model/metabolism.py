@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 from nmrun._jit import jit
+from nmrun.numerics import exp_vec
 
 PI_RISE_FORMS = {"sigmoid": 0.0, "exponential": 1.0}
 LN10 = math.log(10.0)
@@ -24,7 +25,7 @@ def polyexp(x: float, c0: float, c1: float, c2: float, e_amp: float, e_rate: flo
     """c0 + c1 x + c2 x**2 + e_amp exp(e_rate x): the seed's fitted coefficient curves."""
     v = c0 + c1 * x + c2 * x * x
     if e_amp != 0.0:
-        v += e_amp * math.exp(e_rate * x)
+        v += e_amp * exp_vec(e_rate * x)
     return v
 
 
@@ -53,14 +54,16 @@ def pi_contraction_rate(
     """dPi/dt while contracting: slope x act_met x (PCr/PCr_rest)**k (Ch. 5 eq. 1)."""
     pcr_ratio = max(total_mM - pi_mM, 0.0) / (total_mM - pi_rest_mM)
     if k == 0.5:
-        return slope * drive * math.sqrt(pcr_ratio)
+        # max(., 0): lets the compiler emit a square-root instruction, not a library
+        # call that must set errno on a negative argument (that call keeps loops scalar)
+        return slope * drive * math.sqrt(max(pcr_ratio, 0.0))
     return slope * drive * pcr_ratio**k
 
 
 @jit
 def pi_recovery_rate(rt_s: float, amplitude_mM: float, rate_per_s: float) -> float:
     """dPi/dt in recovery: -Pi_ar Pi_kr exp(-Pi_kr Rt) (App. D eq. 22b)."""
-    return -amplitude_mM * rate_per_s * math.exp(-rate_per_s * rt_s)
+    return -amplitude_mM * rate_per_s * exp_vec(-rate_per_s * rt_s)
 
 
 @jit
@@ -110,7 +113,7 @@ def proton_coefficient(
     if form == 0.0:
         return coef_rest
     norm = proton_coefficient_norm(coef_rest, pk, ph_rest, form)
-    return proton_coefficient_from_power(math.exp(LN10 * (ph - pk)), norm, form)
+    return proton_coefficient_from_power(ph_power(ph, pk), norm, form)
 
 
 @jit
@@ -153,7 +156,7 @@ def buffer_capacity_from_power_mM_per_pH(
 @jit
 def ph_power(ph: float, pk: float) -> float:
     """10**(pH - pK): the HPO4(2-)/H2PO4(-) ratio (Henderson-Hasselbalch)."""
-    return math.exp(LN10 * (ph - pk))
+    return exp_vec(LN10 * (ph - pk))
 
 
 @jit
