@@ -3,6 +3,12 @@
 * ``error_model="numpy"``: float division by zero gives inf/nan (caught by the
   kernel's range checks) instead of a per-division zero test; this alone makes the
   muscle step 2.4x faster and lets LLVM vectorise.
+* ``fastmath={"contract"}``, the only fast-math flag of the pathway steps: a multiply
+  followed by an add may be fused into one FMA instruction (one rounding instead of
+  two, so results change in the last bits only). The CE step is some fifty multiplies
+  and adds per unit; fused, a Young ``fatigue_6x12`` run takes ~12 % less time
+  (interleaved A/B, one thread). No reassociation, no reciprocal approximations, NaN
+  and inf keep their meaning (the kernel's fault checks rely on them).
 * ``cache=True`` into a directory keyed by a hash of nmrun's own source files.
   Numba checks only the timestamp of the file that defines a function, not of the
   functions it calls, so after an edit of, say, ``muscle.py`` the cached kernel would
@@ -100,13 +106,18 @@ def prefer_512_bit_vectors() -> bool:
 
 prefer_512_bit_vectors()
 
-jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+FASTMATH = {"contract"}
+jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 # For small branch-free per-unit functions in the kernel's hot loop: inlined at numba's IR
 # level, so LLVM sees one loop body and can vectorise it across units (AVX).
-jit_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+jit_inline = numba.njit(
+    cache=True, nogil=True, error_model="numpy", inline="always", fastmath=FASTMATH
+)
 # For sums over units (the tendon force): reassociation lets LLVM add
 # in SIMD lanes; the result differs from a serial sum only in the last bits.
-jit_reassoc = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"})
+jit_reassoc = numba.njit(
+    cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH | {"reassoc"}
+)
 
 
 class _HiddenModules(importlib.abc.MetaPathFinder):
