@@ -305,6 +305,24 @@ def activation_pass(
 
 
 @jit_inline
+def relaxation_pass(gly_off, q_min, aoff_v, lim_v, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, q_v):
+    """:func:`activation_pass` when no unit fires (the drive is below every recruitment
+    threshold, as in a rest): Stim = 0 everywhere, so only the falling branch of each
+    activation step is left; no firing rate and no interpulse interval (a division per
+    unit) to compute. The same arithmetic as that pass, so the same numbers."""
+    for m in range(act_v.shape[0]):
+        rec_v[m] = 0.0
+        cnt_v[m] = 0.0
+        fr_v[m] = 0.0
+        act = activation_step(act_v[m], 0.0, 0.0, aoff_v[m])
+        act_v[m] = act
+        q = limited_activation(act, lim_v[m], q_min)
+        q_v[m] = q
+        gact_v[m] = activation_step(gact_v[m], 0.0, 0.0, gly_off)
+        qsum_v[m] += q
+
+
+@jit_inline
 def pulse_activation_pass(
     pulse_now,
     m0,
@@ -689,6 +707,7 @@ def advance_one(
     gact_v = X[b, L.X_GACT].copy()
     qsum_v = X[b, L.X_QSUM].copy()
     rt_v, pfr_v = U[b, L.U_RT], U[b, L.U_PFR]
+    rt_min = rt_v.min()  # below it no unit fires (firing_rate_Hz)
     aon_v, aoff_v = U[b, L.U_ACT_ON], U[b, L.U_ACT_OFF]
     fmax_v, arel_v, brel_v, ksee_v = U[b, L.U_FMAX], U[b, L.U_AREL], U[b, L.U_BREL], U[b, L.U_KSEE]
     fr_gain, mfr, ca_on = p[L.P_FR_GAIN], p[L.P_MFR], p[L.P_CA_ON_STEPS]
@@ -732,6 +751,7 @@ def advance_one(
         )
         # 2. motor pool, activation, fatigue cap
         m0 = n - int(round(drive_g[L.D_INTENSITY, k] * n))
+        drive_e = s * p[L.P_EMAX]
         if mode == MODE_PULSES:
             pulse_activation_pass(
                 val > 0.5,
@@ -751,12 +771,16 @@ def advance_one(
                 qsum_v,
                 q_v,
             )
+        elif mode != MODE_STIMULATE and drive_e < rt_min:
+            relaxation_pass(
+                gly_off, q_min, aoff_v, lim_v, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, q_v
+            )
         else:
             activation_pass(
                 mode == MODE_STIMULATE,
                 m0,
                 val,
-                s * p[L.P_EMAX],
+                drive_e,
                 dt,
                 fr_gain,
                 mfr,

@@ -44,3 +44,38 @@ def test_recruitment_wakes_settled_units():
     force = res.unit_series["force_N"]
     # every unit (the top one included) develops force once the train starts
     assert np.all(force[-1] > 10 * force[0])
+
+
+def _pass_state(n: int, seed: int) -> list[np.ndarray]:
+    """Per-unit state of a pool relaxing after a contraction (random, reproducible)."""
+    rng = np.random.default_rng(seed)
+    return [
+        np.ones(n),  # rec_v: every unit was recruited
+        rng.uniform(0.0, 20.0, n),  # cnt_v
+        rng.uniform(8.0, 35.0, n),  # fr_v
+        rng.uniform(0.0, 1.0, n),  # act_v
+        rng.uniform(0.0, 1.0, n),  # gact_v
+        rng.uniform(0.0, 5.0, n),  # qsum_v
+        np.zeros(n),  # q_v
+    ]
+
+
+def test_relaxation_pass_is_the_activation_pass_with_no_unit_firing():
+    """Below every recruitment threshold the kernel takes the short relaxation pass: it must
+    give the very numbers of the full activation pass (state after 30 steps, bit for bit)."""
+    n = 120
+    rt = np.linspace(1.0, 50.0, n)
+    pfr = np.linspace(35.0, 25.0, n)
+    aon, aoff = np.full(n, 0.9), np.linspace(0.95, 0.99, n)
+    lim = np.linspace(0.6, 1.0, n)
+    full, short = _pass_state(n, 3), _pass_state(n, 3)
+    drive = 0.5 * rt.min()  # no unit reaches its threshold
+    for _ in range(30):
+        kernel.activation_pass(
+            False, 0, 0.0, drive, 0.001, 1.0, 8.0, 5.0, 0.99, 0.999, 0.01,
+            rt, pfr, aon, aoff, lim, *full,
+        )  # fmt: skip
+        kernel.relaxation_pass(0.999, 0.01, aoff, lim, *short)
+    for a, b in zip(full, short, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.all(full[0] == 0.0) and np.all(full[2] == 0.0)  # nothing recruited or firing
