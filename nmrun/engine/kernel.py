@@ -504,13 +504,13 @@ def metabolism_pass(
     return -1
 
 
-@jit
-def _write_sample(
-    b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_units, act_v, fr_v, rec_v, gact_v
+@jit_reassoc
+def whole_muscle_sums(
+    weight_v, pi_v, ph_v, y_v, lim_v, l0_v, act_v, gact_v, rec_v, pi_rest_mM, km_mM
 ):
-    """Whole-muscle (fmax-weighted, eq. 37) values of sample ``j``; per-unit series if saved.
-    Returns (Pi, pH, H2PO4), the per-contraction end values."""
-    n = X.shape[2]
+    """fmax-weighted sums over the units (eq. 37): Pi, pH, H2PO4, glycolytic rate,
+    activation, ActLim, and the number of recruited units. Reassociated, so that the sums
+    run in SIMD lanes (they differ from serial sums in the last bits only)."""
     pi_w = 0.0
     ph_w = 0.0
     h2_w = 0.0
@@ -518,24 +518,44 @@ def _write_sample(
     act_w = 0.0
     lim_w = 0.0
     nrec = 0.0
-    for m in range(n):
-        w = U[b, L.U_WEIGHT, m]
-        pi = X[b, L.X_PI, m]
-        ph = X[b, L.X_PH, m]
+    for m in range(pi_v.shape[0]):
+        w = weight_v[m]
+        pi = pi_v[m]
         pi_w += w * pi
-        ph_w += w * ph
-        h2_w += w * h2po4_from_power_mM(pi, X[b, L.X_PH_POWER, m])
+        ph_w += w * ph_v[m]
+        h2_w += w * h2po4_from_power_mM(pi, y_v[m])
         act_w += w * act_v[m]
-        lim_w += w * X[b, L.X_LIM, m]
-        gly_w += w * glycolysis_rate_mM_per_s(
-            gact_v[m], U[b, L.U_L0, m], pi, P[b, L.P_PI_REST], P[b, L.P_KM]
-        )
+        lim_w += w * lim_v[m]
+        gly_w += w * glycolysis_rate_mM_per_s(gact_v[m], l0_v[m], pi, pi_rest_mM, km_mM)
         nrec += rec_v[m]
-        if save_units and need_units:
+    return pi_w, ph_w, h2_w, gly_w, act_w, lim_w, nrec
+
+
+@jit
+def _write_sample(
+    b, j, ts, uo, X, Z, P, U, s, target, ft, save_units, need_units, act_v, fr_v, rec_v, gact_v
+):
+    """Whole-muscle (fmax-weighted, eq. 37) values of sample ``j``; per-unit series if saved.
+    Returns (Pi, pH, H2PO4), the per-contraction end values."""
+    pi_w, ph_w, h2_w, gly_w, act_w, lim_w, nrec = whole_muscle_sums(
+        U[b, L.U_WEIGHT],
+        X[b, L.X_PI],
+        X[b, L.X_PH],
+        X[b, L.X_PH_POWER],
+        X[b, L.X_LIM],
+        U[b, L.U_L0],
+        act_v,
+        gact_v,
+        rec_v,
+        P[b, L.P_PI_REST],
+        P[b, L.P_KM],
+    )
+    if save_units and need_units:
+        for m in range(X.shape[2]):
             uo[b, L.UO_ACT, j, m] = act_v[m]
             uo[b, L.UO_FR, j, m] = fr_v[m]
-            uo[b, L.UO_PI, j, m] = pi
-            uo[b, L.UO_PH, j, m] = ph
+            uo[b, L.UO_PI, j, m] = X[b, L.X_PI, m]
+            uo[b, L.UO_PH, j, m] = X[b, L.X_PH, m]
     torque = Z[b, L.Z_TORQUE]
     if need_units:
         ts[b, L.S_TORQUE, j] = torque
