@@ -48,7 +48,12 @@ from nmrun.engine.modes import (
     MODE_STIMULATE,
     MODE_TARGET_FRACTION,
 )
-from nmrun.model.activation import activation_step, advance_counter, pulse_on
+from nmrun.model.activation import (
+    activation_step,
+    advance_counter_by,
+    interpulse_steps,
+    pulse_on,
+)
 from nmrun.model.controller import excitation_update
 from nmrun.model.fatigue import activation_limit, limited_activation
 from nmrun.model.joint import joint_torque_Nm, moment_arm_m
@@ -268,6 +273,7 @@ def activation_pass(
     gly_on,
     gly_off,
     q_min,
+    rates_known,
     rt_v,
     pfr_v,
     aon_v,
@@ -276,22 +282,33 @@ def activation_pass(
     rec_v,
     cnt_v,
     fr_v,
+    ipi_v,
     act_v,
     gact_v,
     qsum_v,
     q_v,
 ):
     """Steps 2-3 and the fatigue cap, per unit (branch-free: vectorised across units). A
-    stimulation train at ``val`` Hz reaches the units from ``m0`` up."""
+    stimulation train at ``val`` Hz reaches the units from ``m0`` up.
+
+    ``rates_known`` (a constant at each call): the drive is that of the previous step, so
+    every firing rate and interpulse interval is the one in ``fr_v``/``ipi_v``; the loop
+    then skips the rate and the division of the interval (same numbers)."""
     for m in range(rt_v.shape[0]):
         # Step 2: firing rate (or the stimulation train, to the units it reaches)
-        stim_fr = val if m >= m0 else 0.0
-        fr = stim_fr if is_stim else firing_rate_Hz(drive_e, rt_v[m], pfr_v[m], fr_gain, mfr)
+        if rates_known:
+            fr = fr_v[m]
+            ipi = ipi_v[m]
+        else:
+            stim_fr = val if m >= m0 else 0.0
+            fr = stim_fr if is_stim else firing_rate_Hz(drive_e, rt_v[m], pfr_v[m], fr_gain, mfr)
+            ipi = interpulse_steps(fr, dt)
+            ipi_v[m] = ipi
         # Step 3: pulses and activation (a newly recruited unit fires at once)
         active = fr > 0.0
         counter = cnt_v[m] if (active and rec_v[m] > 0.0) else 0.0
         stim = pulse_on(counter, ca_on) if active else 0.0
-        cnt_v[m] = advance_counter(counter, fr, dt) if active else 0.0
+        cnt_v[m] = advance_counter_by(counter, ipi) if active else 0.0
         rec_v[m] = 1.0 if active else 0.0
         fr_v[m] = fr
         act = activation_step(act_v[m], stim, aon_v[m], aoff_v[m])
@@ -737,6 +754,10 @@ def advance_one(
     s_pen, l_mt, l_slack = g[G_S_PEN], g[G_L_MT], g[G_L_SLACK]
     ecc_asym, ecc_slope = g[G_ECC_ASYM], g[G_ECC_SLOPE]
     n_hot = n
+    # the drive of the previous step's activation pass (none yet in this chunk): while it
+    # stays the same, so do the firing rates and intervals (ipi_v, in steps)
+    ipi_v = np.empty(n)
+    prev_mode, prev_drive, prev_val, prev_m0 = -1, np.nan, np.nan, -1
     for k in range(k0, k1):
         mode = mode_g[k]
         val = value_g[k]
@@ -773,6 +794,7 @@ def advance_one(
         m0 = n - int(round(drive_g[L.D_INTENSITY, k] * n))
         drive_e = s * p[L.P_EMAX]
         if mode == MODE_PULSES:
+            prev_mode = -1  # fr_v and the intervals are no longer those of a drive
             pulse_activation_pass(
                 val > 0.5,
                 m0,
@@ -792,35 +814,26 @@ def advance_one(
                 q_v,
             )
         elif mode != MODE_STIMULATE and drive_e < rt_min:
+            prev_mode = -1
             relaxation_pass(
                 gly_off, q_min, aoff_v, lim_v, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, q_v
             )
         else:
-            activation_pass(
-                mode == MODE_STIMULATE,
-                m0,
-                val,
-                drive_e,
-                dt,
-                fr_gain,
-                mfr,
-                ca_on,
-                gly_on,
-                gly_off,
-                q_min,
-                rt_v,
-                pfr_v,
-                aon_v,
-                aoff_v,
-                lim_v,
-                rec_v,
-                cnt_v,
-                fr_v,
-                act_v,
-                gact_v,
-                qsum_v,
-                q_v,
-            )
+            # the drive of the previous step: the same firing rates and intervals
+            same = mode == prev_mode and drive_e == prev_drive and val == prev_val and m0 == prev_m0
+            if same:
+                activation_pass(
+                    mode == MODE_STIMULATE, m0, val, drive_e, dt, fr_gain, mfr, ca_on, gly_on,
+                    gly_off, q_min, True, rt_v, pfr_v, aon_v, aoff_v, lim_v, rec_v, cnt_v,
+                    fr_v, ipi_v, act_v, gact_v, qsum_v, q_v,
+                )  # fmt: skip
+            else:
+                activation_pass(
+                    mode == MODE_STIMULATE, m0, val, drive_e, dt, fr_gain, mfr, ca_on, gly_on,
+                    gly_off, q_min, False, rt_v, pfr_v, aon_v, aoff_v, lim_v, rec_v, cnt_v,
+                    fr_v, ipi_v, act_v, gact_v, qsum_v, q_v,
+                )  # fmt: skip
+            prev_mode, prev_drive, prev_val, prev_m0 = mode, drive_e, val, m0
         # 3. muscle
         velocity_activation_factors(q_v, fac_v, fac_form, fac_coef)
         n_hot = hot_units(q_v, settled_v, q_min, n_hot)

@@ -58,17 +58,28 @@ def pulse_on(counter_steps: float, ca_on_steps: float) -> float:
 
 
 @jit_inline
-def advance_counter(counter_steps: float, rate_Hz: float, dt_s: float) -> float:
+def interpulse_steps(rate_Hz: float, dt_s: float) -> float:
+    """The interpulse interval 1/FR in steps (inf for a unit that does not fire)."""
+    return 1.0 / (rate_Hz * dt_s)
+
+
+@jit_inline
+def advance_counter_by(counter_steps: float, ipi_steps: float) -> float:
     """Advance the interpulse counter by one step; wrap at the interval (phase kept).
 
     Subtracting the interval rather than zeroing keeps the mean rate exact when
     1/FR is not a whole number of steps [nmrun choice; the seed resets to zero].
     """
-    ipi_steps = 1.0 / (rate_Hz * dt_s)
     c = counter_steps + 1.0
     wrapped = c - ipi_steps
     wrapped = 0.0 if (wrapped >= ipi_steps or wrapped < 0.0) else wrapped
     return wrapped if c >= ipi_steps - COUNT_TOL else c
+
+
+@jit_inline
+def advance_counter(counter_steps: float, rate_Hz: float, dt_s: float) -> float:
+    """:func:`advance_counter_by` at the interval of ``rate_Hz``."""
+    return advance_counter_by(counter_steps, interpulse_steps(rate_Hz, dt_s))
 
 
 def periodic_peak_activation(

@@ -72,10 +72,31 @@ def test_relaxation_pass_is_the_activation_pass_with_no_unit_firing():
     drive = 0.5 * rt.min()  # no unit reaches its threshold
     for _ in range(30):
         kernel.activation_pass(
-            False, 0, 0.0, drive, 0.001, 1.0, 8.0, 5.0, 0.99, 0.999, 0.01,
-            rt, pfr, aon, aoff, lim, *full,
+            False, 0, 0.0, drive, 0.001, 1.0, 8.0, 5.0, 0.99, 0.999, 0.01, False,
+            rt, pfr, aon, aoff, lim, *full[:3], np.empty(n), *full[3:],
         )  # fmt: skip
         kernel.relaxation_pass(0.999, 0.01, aoff, lim, *short)
     for a, b in zip(full, short, strict=True):
         np.testing.assert_array_equal(a, b)
     assert np.all(full[0] == 0.0) and np.all(full[2] == 0.0)  # nothing recruited or firing
+
+
+def test_activation_pass_with_known_rates_gives_the_same_numbers():
+    """While the drive stays the same the kernel reuses the firing rates and interpulse
+    intervals of the previous step: 40 steps that way must equal 40 full steps."""
+    n = 120
+    rt = np.linspace(1.0, 50.0, n)
+    pfr = np.linspace(35.0, 25.0, n)
+    aon, aoff = np.full(n, 0.9), np.linspace(0.95, 0.99, n)
+    lim = np.linspace(0.6, 1.0, n)
+    full, reuse = _pass_state(n, 5), _pass_state(n, 5)
+    ipi_full, ipi_reuse = np.empty(n), np.empty(n)
+    drive = 30.0  # about half the pool recruited
+    args = (False, 0, 0.0, drive, 0.001, 1.0, 8.0, 5.0, 0.99, 0.999, 0.01)
+    pool = (rt, pfr, aon, aoff, lim)
+    for k in range(40):
+        kernel.activation_pass(*args, False, *pool, *full[:3], ipi_full, *full[3:])
+        kernel.activation_pass(*args, k > 0, *pool, *reuse[:3], ipi_reuse, *reuse[3:])
+    for a, b in zip(full, reuse, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert 0 < np.count_nonzero(full[2]) < n  # some units fire, some do not
