@@ -29,8 +29,8 @@ from nmrun.engine.metrics import fusion_frequency_Hz, half_max_frequency_Hz, min
 from nmrun.engine.simulation import BatchSimulation, Result
 from nmrun.params.loading import InputError, load_params
 from nmrun.params.schema import Params
-from nmrun.protocol.grid import flat_steps
 from nmrun.protocol.schema import load_protocol
+from nmrun.protocol.steps import flat_steps
 
 
 # ---------------------------------------------------------------- derived metrics

@@ -13,7 +13,7 @@ from nmrun.cli.common import ForceOpt, JsonOpt, console, fail, table
 from nmrun.errors import InputError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from nmrun.protocol.grid import FlatStep
+    from nmrun.protocol.steps import FlatStep
 
 protocols_app = typer.Typer(
     help="The shipped protocols: list them, show one (steps, timing, preview).",
@@ -109,7 +109,7 @@ def _protocol_or_fail(name: str) -> tuple[Any, Path]:
 def protocols_list(as_json: JsonOpt = False) -> None:
     """List the shipped protocols: name, duration (s), contractions, description."""
     from nmrun.params.loading import data_dir
-    from nmrun.protocol.grid import flat_steps, n_contractions
+    from nmrun.protocol.steps import flat_steps, n_contractions
 
     rows = []
     for path in sorted(data_dir("protocols").glob("*.yaml")):
@@ -166,7 +166,7 @@ def protocols_show(
 ) -> None:
     """Show a protocol: its steps flattened with start/end times (s), the total duration,
     and an ASCII preview of the target/drive over time."""
-    from nmrun.protocol.grid import flat_steps, n_contractions
+    from nmrun.protocol.steps import flat_steps, n_contractions
 
     pr, path = _protocol_or_fail(name)
     steps = flat_steps(pr)

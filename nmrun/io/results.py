@@ -307,11 +307,11 @@ class SimulationData:
 def contraction_frequencies(protocol_yaml: str) -> list[float | None]:
     """Per contraction of a stored protocol (YAML text): its stimulation frequency in Hz if
     the contraction consists of ``stimulate`` steps at one frequency, else ``None``."""
-    from nmrun.protocol import grid
+    from nmrun.protocol import steps
     from nmrun.protocol.schema import Protocol
 
     proto = Protocol.model_validate(load_yaml_text(protocol_yaml, "stored protocol"))
-    return grid.contraction_frequencies(grid.flat_steps(proto))
+    return steps.contraction_frequencies(steps.flat_steps(proto))
 
 
 def read_simulation(

@@ -21,7 +21,7 @@ import os
 import stat
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, TypeVar, get_args
+from typing import TYPE_CHECKING, Any, TypeVar, get_args
 
 import yaml
 from pydantic import BaseModel, ValidationError
@@ -30,7 +30,9 @@ from nmrun import limits
 from nmrun.errors import InputError
 from nmrun.limits import clip, short
 from nmrun.params import paths
-from nmrun.params.schema import Params
+
+if TYPE_CHECKING:  # pragma: no cover
+    from nmrun.params.schema import Params
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -490,6 +492,10 @@ def validate(model: type[M], data: Mapping[str, Any], source: str | Path) -> M:
 def load_params(name_or_path: str | Path = "young", sets: Iterable[str] = ()) -> Params:
     """Load and validate a parameter set by path or shipped name, with ``--set`` overrides."""
     path = resolve(name_or_path, "configs")
+    # imported here: the protocol commands load YAML through this module, and building the
+    # parameter schema's models costs them ~50 ms at start-up
+    from nmrun.params.schema import Params
+
     data = apply_sets(load_raw(path), sets, Params, path)
     return validate(Params, data, path)
 

@@ -8,25 +8,13 @@ The YAML files in ``configs/`` carry the values with their sources in comments;
 
 from __future__ import annotations
 
-import unicodedata
 from typing import Annotated, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from nmrun.params.names import Name
 
 SCHEMA_VERSION = 1
-
-
-def _plain_name(value: str) -> str:
-    """A name labels output and builds default file names: no path, no control codes."""
-    if any(c in value for c in "/\\") or any(unicodedata.category(c) == "Cc" for c in value):
-        raise ValueError(
-            "a name is a label, not a path: no '/', '\\' or control characters (escape codes)"
-        )
-    return value
-
-
-#: the ``name`` of a parameter set, protocol or sweep spec
-Name = Annotated[str, Field(min_length=1, max_length=100), AfterValidator(_plain_name)]
 
 
 class _Section(BaseModel):

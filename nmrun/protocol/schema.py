@@ -18,7 +18,7 @@ the kind); ``Protocol.steps`` holds those models. Files keep the keyed form abov
 that form is also what a protocol dumps to (every kind key, null but the step's own: the
 layout stored in results files since format version 1).
 
-Consecutive non-rest steps form one *contraction*; :func:`nmrun.protocol.grid.flat_steps`
+Consecutive non-rest steps form one *contraction*; :func:`nmrun.protocol.steps.flat_steps`
 lays the steps on the time axis and numbers the contractions.
 """
 
@@ -41,7 +41,7 @@ from pydantic_core import PydanticKnownError
 
 from nmrun import limits
 from nmrun.params.loading import apply_sets, load_raw, resolve, validate
-from nmrun.params.schema import Name
+from nmrun.params.names import Name
 
 KINDS = ("rest", "target", "excitation", "stimulate", "repeat")
 

@@ -10,8 +10,8 @@ from matplotlib.image import imread
 
 from nmrun.cli.protocols import ascii_preview
 from nmrun.params.loading import data_dir
-from nmrun.protocol.grid import flat_steps
 from nmrun.protocol.schema import Protocol, load_protocol
+from nmrun.protocol.steps import flat_steps
 
 
 def test_protocols_list():

@@ -8,7 +8,7 @@ import yaml
 from pydantic import ValidationError
 
 from nmrun.params.loading import dump_yaml
-from nmrun.protocol.grid import compile_grid, contraction_frequencies, flat_steps, n_contractions
+from nmrun.protocol.grid import compile_grid
 from nmrun.protocol.schema import (
     ExcitationStep,
     Protocol,
@@ -18,6 +18,7 @@ from nmrun.protocol.schema import (
     TargetStep,
     load_protocol,
 )
+from nmrun.protocol.steps import contraction_frequencies, flat_steps, n_contractions
 
 SHIPPED = ("h1_step_5s", "mvc_12s", "submax_20", "submax_50", "fatigue_6x12", "torque_frequency")
 

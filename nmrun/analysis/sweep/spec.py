@@ -34,7 +34,8 @@ from nmrun.engine.metrics import SUMMARY, SUMMARY_KEYS
 from nmrun.errors import InputError
 from nmrun.params import paths
 from nmrun.params.loading import apply_sets, dump_yaml, load_raw, resolve, validate
-from nmrun.params.schema import Name, Params
+from nmrun.params.names import Name
+from nmrun.params.schema import Params
 from nmrun.protocol.grid import compile_grid
 from nmrun.protocol.schema import Protocol, load_protocol
 
