@@ -73,6 +73,27 @@ def main(
 ) -> None:
     """nmrun: neuromuscular function and fatigue, young vs old."""
     if ctx.invoked_subcommand not in NO_ENGINE_COMMANDS:
+        load_engine()
+
+
+def load_engine() -> None:
+    """Import numba and the engine, and initialise numba's CPU target, with the cyclic
+    garbage collector paused.
+
+    These imports create some million objects; the collector, triggered by the
+    allocations, traverses all of them again and again (measured: numba's import, its
+    initialisation and the engine's ~0.6 s -> ~0.4 s without it). Everything imported is
+    then frozen (``gc.freeze``: module-level objects that live as long as the process),
+    so later collections skip it, and the collector runs as usual for the command itself.
+    """
+    import gc
+
+    gc.disable()
+    try:
         from nmrun._jit import initialise_numba_without_blas
 
         initialise_numba_without_blas()
+        import nmrun.engine.simulation  # noqa: F401  (the kernels' dispatchers, the schemas)
+    finally:
+        gc.freeze()
+        gc.enable()

@@ -217,3 +217,14 @@ def test_set_runs_are_named_and_never_land_on_the_baseline(tmp_path):
     first = human.stdout.splitlines()[0]
     assert first.startswith("nmrun simulate: young+set-") and "on h1_step_5s" in first
     assert "overrides              young with motor_pool.peak_rate_Hz=50" in human.stdout
+
+
+def test_loading_the_engine_pauses_the_collector_and_restores_it():
+    import gc
+
+    from nmrun.cli.app import load_engine
+
+    assert gc.isenabled()
+    load_engine()
+    assert gc.isenabled()  # on again for the command itself
+    assert "nmrun.engine.simulation" in sys.modules and "numba" in sys.modules
