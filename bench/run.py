@@ -58,6 +58,20 @@ def machine() -> dict[str, object]:
     }
 
 
+def child_env(extra: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of the fresh processes: this one's, with bytecode caching on.
+
+    ``pip install`` compiles every module's bytecode, so a user's ``nmrun`` never
+    compiles its sources at start-up; a development shell that sets
+    PYTHONDONTWRITEBYTECODE (as some containers do) would add ~0.1 s to every start-up
+    row and measure something no user runs. The children import the nmrun of this
+    checkout, like this process."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    # the nmrun of this checkout, as in this process (not whichever one is installed)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE.parent), env.get("PYTHONPATH")]))
+    return env | (extra or {})
+
+
 def child(code: str, env: dict[str, str] | None = None) -> tuple[float, str]:
     """Run python code in a fresh process; (wall s, stdout)."""
     t0 = time.perf_counter()
@@ -65,7 +79,7 @@ def child(code: str, env: dict[str, str] | None = None) -> tuple[float, str]:
         [sys.executable, "-c", code],
         capture_output=True,
         text=True,
-        env=dict(os.environ, **(env or {})),
+        env=child_env(env),
         check=True,
     )
     return time.perf_counter() - t0, proc.stdout
@@ -92,7 +106,9 @@ def rss_of_command(args: list[str], cwd: Path) -> tuple[float, float, float, flo
         "print('MEM', st['VmHWM:'], st['RssAnon:'], st['RssFile:'])\n"
     )
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True, env=child_env()
+    )
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f"{args} failed: {proc.stderr}")
@@ -165,7 +181,8 @@ print(int(hwm.split()[1]))
 # The resident memory of numba itself, as nmrun's command line sets it up (scipy.linalg hidden
 # while numba initialises its CPU target): the floor under any numba-based simulate.
 NUMBA_FLOOR = """
-import importlib.abc, sys
+import gc, importlib.abc, sys
+gc.disable()  # as the command line loads numba (nmrun.cli.app.load_engine)
 import numpy, numba
 class Hide(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
@@ -179,9 +196,10 @@ sys.meta_path.remove(hook)
 
 
 def bench_memory() -> dict[str, float]:
-    _w, out = child(NUMBA_FLOOR + PRINT_HWM)
+    child(NUMBA_FLOOR + PRINT_HWM)  # bytecode written
+    numba_wall, out = min(child(NUMBA_FLOOR + PRINT_HWM) for _ in range(3))
     numba_floor = int(out.split()[-1]) / 1024.0
-    _w, out = child("import numpy\n" + PRINT_HWM)
+    numpy_wall, out = min(child("import numpy\n" + PRINT_HWM) for _ in range(3))
     numpy_floor = int(out.split()[-1]) / 1024.0
     with tempfile.TemporaryDirectory() as d:
         cwd = Path(d)
@@ -210,6 +228,8 @@ def bench_memory() -> dict[str, float]:
         "cli_startup_wall_s": wall_h,
         "python_numpy_rss_MB": numpy_floor,
         "python_numpy_numba_rss_MB": numba_floor,
+        "python_numpy_wall_s": numpy_wall,
+        "python_numpy_numba_wall_s": numba_wall,
     }
 
 
@@ -446,6 +466,11 @@ def print_table(r: dict) -> None:
         ("nmrun --version wall (best of 3)", f"{mem['cli_version_wall_s']:.2f} s", "<= 0.3 s"),
         ("nmrun params show young wall", f"{mem['cli_params_show_wall_s']:.2f} s", "<= 0.3 s"),
         ("nmrun protocols list wall", f"{mem['cli_protocols_list_wall_s']:.2f} s", "<= 0.3 s"),
+        (
+            "  floor: python + numpy, python + numpy + numba initialised (best of 3)",
+            f"{mem['python_numpy_wall_s']:.2f} / {mem['python_numpy_numba_wall_s']:.2f} s",
+            "",
+        ),
         ("peak RSS, nmrun --version (imports only)", f"{mem['cli_version_rss_MB']:.0f} MB", ""),
         ("  of which python + numpy", f"{mem['python_numpy_rss_MB']:.0f} MB", ""),
         (
