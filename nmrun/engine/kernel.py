@@ -5,12 +5,15 @@ The arrays and their index constants are declared in :mod:`nmrun.engine.layout` 
 
 1. :func:`controller_pass` - Step 1, excitation S from the previous step's torque;
 2. :func:`activation_pass` - Steps 2-3 and the fatigue cap, per unit: firing rate, pulse
-   counter, exact activation step, H2PO4-limited activation q, glycolytic activation;
+   counter, exact activation step, H2PO4-limited activation q, glycolytic activation
+   (:func:`relaxation_pass` when no unit fires, :func:`pulse_activation_pass` under
+   single stimulation pulses);
 3. :func:`muscle_pass` - Step 4, per unit: linearly-implicit CE step and SEE force
    (after the velocity factors f_ac of every unit);
 4. Step 5 - tendon force, moment arm, torque;
 5. :func:`metabolism_pass` - Step 4a, per unit, at the end of each metabolic sub-step:
-   Pi, protons, pH and the new activation limit;
+   Pi, protons, pH and the new activation limit (one vectorised loop,
+   :func:`metabolism_units`);
 6. :func:`record_contraction_pass` every step from the first contraction on (peak over
    the response window, TTI over the drive) and
    :func:`record_sample_pass` on sample steps (series, per-contraction end values).
@@ -21,12 +24,12 @@ splitting the step (bench: 0.14 s per Young fatigue run): a pass that takes many
 *and* calls another jitted function on arrays costs ~10 % when inlined, so the velocity
 factors and the sample writer are called from :func:`advance_one` itself.
 
-Why this module is long (some 830 lines): it holds the loop structure only. The
+Why this module is long (some 1000 lines): it holds the loop structure only. The
 physiology of every pass is a small pure function of its pathway module
 (:mod:`nmrun.model.motor_pool`, ``activation``, ``fatigue``, ``muscle``, ``metabolism``,
 ``joint``, ``controller``), which the passes call and numba inlines; what stays here is
 which arrays each pass reads and writes, the unit loops that must stay one loop each to
-vectorise (see docs/performance.md, "Two traps"), the quiescence bookkeeping and the
+vectorise (see docs/performance.md, "Three traps"), the quiescence bookkeeping and the
 per-contraction and sample records. Splitting the passes into more files would not make a
 pass shorter, and would put the arrays one loop shares into several files.
 
@@ -326,7 +329,9 @@ def relaxation_pass(gly_off, q_min, aoff_v, lim_v, rec_v, cnt_v, fr_v, act_v, ga
     """:func:`activation_pass` when no unit fires (the drive is below every recruitment
     threshold, as in a rest): Stim = 0 everywhere, so only the falling branch of each
     activation step is left; no firing rate and no interpulse interval (a division per
-    unit) to compute. The same arithmetic as that pass, so the same numbers."""
+    unit) to compute. The same arithmetic as that pass, so the same numbers. Returns the
+    number of units whose activation is still above 0."""
+    n_active = 0
     for m in range(act_v.shape[0]):
         rec_v[m] = 0.0
         cnt_v[m] = 0.0
@@ -337,6 +342,19 @@ def relaxation_pass(gly_off, q_min, aoff_v, lim_v, rec_v, cnt_v, fr_v, act_v, ga
         q_v[m] = q
         gact_v[m] = activation_step(gact_v[m], 0.0, 0.0, gly_off)
         qsum_v[m] += q
+        n_active += 1 if act > 0.0 else 0
+    return n_active
+
+
+@jit_inline
+def relaxed_pass(gly_off, q_min, gact_v, qsum_v):
+    """:func:`relaxation_pass` once it has found every activation at 0 (the subnormal
+    guard sets a relaxed unit's to exactly 0, some 2.5 s into a rest): activations stay 0,
+    q stays q_min whatever ActLim (>= 0) does, and recruitment, counters and rates stay 0,
+    so only the glycolytic activation, which relaxes over seconds, is left to step."""
+    for m in range(gact_v.shape[0]):
+        gact_v[m] = activation_step(gact_v[m], 0.0, 0.0, gly_off)
+        qsum_v[m] += q_min
 
 
 @jit_inline
@@ -403,13 +421,17 @@ def muscle_pass(
     """Step 4 for units ``[0, n_hot)`` (branch-free, vectorised): CE length and SEE force
     at activation q with velocity factor f_ac. A unit at q_min whose CE moved by at most
     ``SETTLE_TOL_M`` is marked settled. Returns the number of those units whose CE length
-    is not finite and positive (an integer sum vectorises)."""
+    is not finite and positive (an integer sum vectorises).
+
+    (Computing f_ac = min(1, coef q) inside this loop instead of reading ``fac_v`` made a
+    run ~12 % slower: interleaved A/B, 25 rounds.)"""
     n_bad = 0
     for m in range(n_hot):
         lce_old = lce_v[m]
+        q = q_v[m]
         lce_new, fsee_v[m] = ce_step_vector(
             lce_old,
-            q_v[m],
+            q,
             fac_v[m],
             dt,
             fmax_v[m],
@@ -426,7 +448,7 @@ def muscle_pass(
             ecc_slope,
         )
         lce_v[m] = lce_new
-        rests = q_v[m] == q_min and abs(lce_new - lce_old) <= SETTLE_TOL_M
+        rests = q == q_min and abs(lce_new - lce_old) <= SETTLE_TOL_M
         settled_v[m] = 1.0 if rests else 0.0
         n_bad += 0 if (lce_new > 0.0 and lce_new < np.inf) else 1
     return n_bad
@@ -457,7 +479,7 @@ def metabolism_units(
 ):
     """Step 4a for every unit into the arrays ``met_v`` (Pi, pH, 10**(pH - pK), ActLim),
     branch-free so that the loop vectorises (the new state goes to separate arrays, not
-    into the rows of ``X`` it reads: see docs/performance.md, "Two traps"). Returns the
+    into the rows of ``X`` it reads: see docs/performance.md, "Three traps"). Returns the
     number of units whose pH left its range."""
     pi_v, ph_v, y_v, lim_v = met_v
     mc = metabolic_constants(p)
@@ -758,6 +780,8 @@ def advance_one(
     # stays the same, so do the firing rates and intervals (ipi_v, in steps)
     ipi_v = np.empty(n)
     prev_mode, prev_drive, prev_val, prev_m0 = -1, np.nan, np.nan, -1
+    # every activation at 0 after a relaxation pass (none known yet in this chunk)
+    relaxed = False
     for k in range(k0, k1):
         mode = mode_g[k]
         val = value_g[k]
@@ -795,6 +819,7 @@ def advance_one(
         drive_e = s * p[L.P_EMAX]
         if mode == MODE_PULSES:
             prev_mode = -1  # fr_v and the intervals are no longer those of a drive
+            relaxed = False
             pulse_activation_pass(
                 val > 0.5,
                 m0,
@@ -815,10 +840,15 @@ def advance_one(
             )
         elif mode != MODE_STIMULATE and drive_e < rt_min:
             prev_mode = -1
-            relaxation_pass(
-                gly_off, q_min, aoff_v, lim_v, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, q_v
-            )
+            if relaxed:
+                relaxed_pass(gly_off, q_min, gact_v, qsum_v)
+            else:
+                n_active = relaxation_pass(
+                    gly_off, q_min, aoff_v, lim_v, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, q_v
+                )
+                relaxed = n_active == 0
         else:
+            relaxed = False
             # the drive of the previous step: the same firing rates and intervals
             same = mode == prev_mode and drive_e == prev_drive and val == prev_val and m0 == prev_m0
             if same:
@@ -838,27 +868,10 @@ def advance_one(
         velocity_activation_factors(q_v, fac_v, fac_form, fac_coef)
         n_hot = hot_units(q_v, settled_v, q_min, n_hot)
         n_bad = muscle_pass(
-            n_hot,
-            q_v,
-            fac_v,
-            lce_v,
-            fsee_v,
-            settled_v,
-            dt,
-            fmax_v,
-            arel_v,
-            brel_v,
-            ksee_v,
-            lce_opt,
-            c0,
-            fiso_min,
-            s_pen,
-            l_mt,
-            l_slack,
-            ecc_asym,
-            ecc_slope,
+            n_hot, q_v, fac_v, lce_v, fsee_v, settled_v, dt, fmax_v, arel_v, brel_v,
+            ksee_v, lce_opt, c0, fiso_min, s_pen, l_mt, l_slack, ecc_asym, ecc_slope,
             q_min,
-        )
+        )  # fmt: skip
         if n_bad > 0:
             _fault(b, Z, k, _first_bad_length(lce_v), L.FAULT_LCE)
             _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v)

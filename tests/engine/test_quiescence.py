@@ -100,3 +100,24 @@ def test_activation_pass_with_known_rates_gives_the_same_numbers():
     for a, b in zip(full, reuse, strict=True):
         np.testing.assert_array_equal(a, b)
     assert 0 < np.count_nonzero(full[2]) < n  # some units fire, some do not
+
+
+def test_relaxed_pass_is_the_relaxation_pass_once_every_activation_is_zero():
+    n = 120
+    aoff = np.linspace(0.95, 0.99, n)
+    lim = np.linspace(0.6, 1.0, n)
+    state = _pass_state(n, 11)
+    steps = 0
+    while kernel.relaxation_pass(0.999, 0.01, aoff, lim, *state) > 0:
+        steps += 1
+    assert 0 < steps < 5000 and np.all(state[3] == 0.0)  # act_v: exactly 0 (guard)
+    full = [a.copy() for a in state]
+    short = [a.copy() for a in state]
+    rec, cnt, fr, act, gact, qsum, q = short
+    for _ in range(50):
+        lim = lim * 0.99  # ActLim moves while the units rest: q stays q_min
+        assert kernel.relaxation_pass(0.999, 0.01, aoff, lim, *full) == 0
+        kernel.relaxed_pass(0.999, 0.01, gact, qsum)
+    for a, b in zip(full, short, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.all(q == 0.01) and np.all(gact > 0.0)
