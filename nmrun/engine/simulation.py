@@ -278,6 +278,11 @@ def truncated_grid(grid: Grid, n_steps: int) -> Grid:
     )
 
 
+def repeats_of_first(grid: Grid) -> np.ndarray:
+    """Indices of the contractions driven exactly like the first (fatigue compares those)."""
+    return np.flatnonzero(M.same_drive_as_first(grid.mode, grid.value, grid.contraction))
+
+
 def summarize(
     grid: Grid,
     time_s: np.ndarray,
@@ -285,9 +290,11 @@ def summarize(
     seg: np.ndarray,
     params: Params | None = None,
     failure_time_s: float = float("nan"),
+    repeats: np.ndarray | None = None,
 ) -> tuple[dict[str, np.ndarray], dict[str, float]]:
     """Per-contraction tables and the scalar summary (fatigue metrics of seed Ch. 3, 5, 6;
-    measures as in vivo: see :mod:`nmrun.engine.metrics`)."""
+    measures as in vivo: see :mod:`nmrun.engine.metrics`). ``repeats``: the contractions
+    driven like the first (:func:`repeats_of_first` of ``grid``), if already known."""
     contr = {name: seg[:, i].copy() for i, (name, _u) in enumerate(L.SEG_FIELDS)}
     contr["start_s"] = grid.contraction_start_s.copy()
     contr["duration_s"] = grid.contraction_duration_s.copy()
@@ -308,7 +315,7 @@ def summarize(
         hit = np.flatnonzero(in0 & (torque >= 0.97 * p0))
         if hit.size:
             s["time_to_97pct_peak_s"] = float(time_s[hit[0]] - start0)
-        like_first = np.flatnonzero(M.same_drive_as_first(grid.mode, grid.value, grid.contraction))
+        like_first = repeats_of_first(grid) if repeats is None else repeats
         if like_first.size >= 2 and p0 > 0:
             # fatigue compares repeats of one contraction: the last one driven like the first
             s["fatigue_peak_pct"] = float(contr["peak_pct_of_first"][like_first[-1]])
@@ -556,6 +563,8 @@ class BatchSimulation:
         """Results of the batch items; a run that ended early (task failure, or a numerical
         fault: ``ended_after`` steps done) is cut where it ended."""
         results = []
+        # the batch shares one grid: its repeats of the first contraction once (~1 ms a run)
+        shared_repeats: np.ndarray | None = None
         for b, (p, u) in enumerate(zip(self.params, tables, strict=True)):
             if only is not None and b != only:
                 continue
@@ -569,7 +578,14 @@ class BatchSimulation:
             time_s = np.arange(ns) * grid.stride * grid.dt_s
             series = {name: ts[b, i, :ns] for i, (name, _u, _d) in enumerate(L.SERIES)}
             fail_s = float(Z[b, L.Z_FAIL_TIME]) if stop >= 0 else float("nan")
-            contr, summ = summarize(g, time_s, series, seg[b, : g.n_contractions], p, fail_s)
+            repeats = None
+            if g is grid:
+                if shared_repeats is None:
+                    shared_repeats = repeats_of_first(grid)
+                repeats = shared_repeats
+            contr, summ = summarize(
+                g, time_s, series, seg[b, : g.n_contractions], p, fail_s, repeats
+            )
             unit_series = None
             if self.save_units:
                 unit_series = {
