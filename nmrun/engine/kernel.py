@@ -428,10 +428,9 @@ def muscle_pass(
     n_bad = 0
     for m in range(n_hot):
         lce_old = lce_v[m]
-        q = q_v[m]
         lce_new, fsee_v[m] = ce_step_vector(
             lce_old,
-            q,
+            q_v[m],
             fac_v[m],
             dt,
             fmax_v[m],
@@ -448,7 +447,7 @@ def muscle_pass(
             ecc_slope,
         )
         lce_v[m] = lce_new
-        rests = q == q_min and abs(lce_new - lce_old) <= SETTLE_TOL_M
+        rests = q_v[m] == q_min and abs(lce_new - lce_old) <= SETTLE_TOL_M
         settled_v[m] = 1.0 if rests else 0.0
         n_bad += 0 if (lce_new > 0.0 and lce_new < np.inf) else 1
     return n_bad
@@ -537,10 +536,7 @@ def metabolism_pass(
     X[b, L.X_LIM] = lim_v
     if n_bad == 0:
         return -1
-    for m in range(X.shape[2]):
-        if not (L.PH_FAULT_MIN < ph_v[m] < L.PH_FAULT_MAX):
-            return m
-    return -1
+    return first_unit_outside(ph_v, L.PH_FAULT_MIN, L.PH_FAULT_MAX)
 
 
 @jit_reassoc
@@ -698,10 +694,11 @@ def _fault(b, Z, k, m, code):
 
 
 @jit
-def _first_bad_length(lce_v):
-    """First unit whose CE length is not finite and positive (-1 if none)."""
-    for m in range(lce_v.shape[0]):
-        if not (lce_v[m] > 0.0 and lce_v[m] < np.inf):
+def first_unit_outside(values, lower, upper):
+    """First unit whose value is not strictly between ``lower`` and ``upper`` (a NaN
+    included), or -1: which unit a pass's fault count is about."""
+    for m in range(values.shape[0]):
+        if not (lower < values[m] < upper):
             return m
     return -1
 
@@ -868,12 +865,29 @@ def advance_one(
         velocity_activation_factors(q_v, fac_v, fac_form, fac_coef)
         n_hot = hot_units(q_v, settled_v, q_min, n_hot)
         n_bad = muscle_pass(
-            n_hot, q_v, fac_v, lce_v, fsee_v, settled_v, dt, fmax_v, arel_v, brel_v,
-            ksee_v, lce_opt, c0, fiso_min, s_pen, l_mt, l_slack, ecc_asym, ecc_slope,
+            n_hot,
+            q_v,
+            fac_v,
+            lce_v,
+            fsee_v,
+            settled_v,
+            dt,
+            fmax_v,
+            arel_v,
+            brel_v,
+            ksee_v,
+            lce_opt,
+            c0,
+            fiso_min,
+            s_pen,
+            l_mt,
+            l_slack,
+            ecc_asym,
+            ecc_slope,
             q_min,
-        )  # fmt: skip
+        )
         if n_bad > 0:
-            _fault(b, Z, k, _first_bad_length(lce_v), L.FAULT_LCE)
+            _fault(b, Z, k, first_unit_outside(lce_v, 0.0, np.inf), L.FAULT_LCE)
             _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v)
             return L.STATUS_FAULT
         # 4. joint: tendon force (eq. 38); per-unit forces sampled here if saved

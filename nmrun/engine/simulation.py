@@ -564,7 +564,7 @@ class BatchSimulation:
         fault: ``ended_after`` steps done) is cut where it ended."""
         results = []
         # the batch shares one grid: its repeats of the first contraction once (~1 ms a run)
-        shared_repeats: np.ndarray | None = None
+        full_repeats = repeats_of_first(grid)
         for b, (p, u) in enumerate(zip(self.params, tables, strict=True)):
             if only is not None and b != only:
                 continue
@@ -578,11 +578,7 @@ class BatchSimulation:
             time_s = np.arange(ns) * grid.stride * grid.dt_s
             series = {name: ts[b, i, :ns] for i, (name, _u, _d) in enumerate(L.SERIES)}
             fail_s = float(Z[b, L.Z_FAIL_TIME]) if stop >= 0 else float("nan")
-            repeats = None
-            if g is grid:
-                if shared_repeats is None:
-                    shared_repeats = repeats_of_first(grid)
-                repeats = shared_repeats
+            repeats = full_repeats if g is grid else None  # a cut run finds its own
             contr, summ = summarize(
                 g, time_s, series, seg[b, : g.n_contractions], p, fail_s, repeats
             )

@@ -60,21 +60,31 @@ def _pass_state(n: int, seed: int) -> list[np.ndarray]:
     ]
 
 
-def test_relaxation_pass_is_the_activation_pass_with_no_unit_firing():
-    """Below every recruitment threshold the kernel takes the short relaxation pass: it must
-    give the very numbers of the full activation pass (state after 30 steps, bit for bit)."""
-    n = 120
+def _pool(n: int) -> tuple[np.ndarray, ...]:
+    """(RT, peak rate, activation and deactivation decay factors, ActLim) of a pool."""
     rt = np.linspace(1.0, 50.0, n)
     pfr = np.linspace(35.0, 25.0, n)
     aon, aoff = np.full(n, 0.9), np.linspace(0.95, 0.99, n)
     lim = np.linspace(0.6, 1.0, n)
+    return rt, pfr, aon, aoff, lim
+
+
+def _step_args(drive: float) -> tuple:
+    """activation_pass's scalars before ``rates_known``: no train, dt 1 ms, gain 1 Hz,
+    MFR 8 Hz, Ca_on 5 steps, glycolytic decays 0.99 / 0.999, q_min 0.01."""
+    return (False, 0, 0.0, drive, 0.001, 1.0, 8.0, 5.0, 0.99, 0.999, 0.01)
+
+
+def test_relaxation_pass_is_the_activation_pass_with_no_unit_firing():
+    """Below every recruitment threshold the kernel takes the short relaxation pass: it must
+    give the very numbers of the full activation pass (state after 30 steps, bit for bit)."""
+    n = 120
+    pool = _pool(n)
+    _rt, _pfr, _aon, aoff, lim = pool
     full, short = _pass_state(n, 3), _pass_state(n, 3)
-    drive = 0.5 * rt.min()  # no unit reaches its threshold
+    args = _step_args(0.5 * pool[0].min())  # no unit reaches its threshold
     for _ in range(30):
-        kernel.activation_pass(
-            False, 0, 0.0, drive, 0.001, 1.0, 8.0, 5.0, 0.99, 0.999, 0.01, False,
-            rt, pfr, aon, aoff, lim, *full[:3], np.empty(n), *full[3:],
-        )  # fmt: skip
+        kernel.activation_pass(*args, False, *pool, *full[:3], np.empty(n), *full[3:])
         kernel.relaxation_pass(0.999, 0.01, aoff, lim, *short)
     for a, b in zip(full, short, strict=True):
         np.testing.assert_array_equal(a, b)
@@ -85,15 +95,10 @@ def test_activation_pass_with_known_rates_gives_the_same_numbers():
     """While the drive stays the same the kernel reuses the firing rates and interpulse
     intervals of the previous step: 40 steps that way must equal 40 full steps."""
     n = 120
-    rt = np.linspace(1.0, 50.0, n)
-    pfr = np.linspace(35.0, 25.0, n)
-    aon, aoff = np.full(n, 0.9), np.linspace(0.95, 0.99, n)
-    lim = np.linspace(0.6, 1.0, n)
+    pool = _pool(n)
     full, reuse = _pass_state(n, 5), _pass_state(n, 5)
     ipi_full, ipi_reuse = np.empty(n), np.empty(n)
-    drive = 30.0  # about half the pool recruited
-    args = (False, 0, 0.0, drive, 0.001, 1.0, 8.0, 5.0, 0.99, 0.999, 0.01)
-    pool = (rt, pfr, aon, aoff, lim)
+    args = _step_args(30.0)  # about half the pool recruited
     for k in range(40):
         kernel.activation_pass(*args, False, *pool, *full[:3], ipi_full, *full[3:])
         kernel.activation_pass(*args, k > 0, *pool, *reuse[:3], ipi_reuse, *reuse[3:])
@@ -104,8 +109,7 @@ def test_activation_pass_with_known_rates_gives_the_same_numbers():
 
 def test_relaxed_pass_is_the_relaxation_pass_once_every_activation_is_zero():
     n = 120
-    aoff = np.linspace(0.95, 0.99, n)
-    lim = np.linspace(0.6, 1.0, n)
+    _rt, _pfr, _aon, aoff, lim = _pool(n)
     state = _pass_state(n, 11)
     steps = 0
     while kernel.relaxation_pass(0.999, 0.01, aoff, lim, *state) > 0:
@@ -113,7 +117,7 @@ def test_relaxed_pass_is_the_relaxation_pass_once_every_activation_is_zero():
     assert 0 < steps < 5000 and np.all(state[3] == 0.0)  # act_v: exactly 0 (guard)
     full = [a.copy() for a in state]
     short = [a.copy() for a in state]
-    rec, cnt, fr, act, gact, qsum, q = short
+    _rec, _cnt, _fr, _act, gact, qsum, q = short
     for _ in range(50):
         lim = lim * 0.99  # ActLim moves while the units rest: q stays q_min
         assert kernel.relaxation_pass(0.999, 0.01, aoff, lim, *full) == 0
