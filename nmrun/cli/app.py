@@ -61,6 +61,8 @@ def _version(value: bool) -> None:
 
 # Commands that only read or print files: they never need numba's compiler.
 NO_ENGINE_COMMANDS = frozenset({"params", "protocols"})
+# Commands that read results files: numba, but not the simulation engine.
+RESULTS_ONLY_COMMANDS = frozenset({"plot", "export"})
 
 
 @app.callback()
@@ -73,12 +75,12 @@ def main(
 ) -> None:
     """nmrun: neuromuscular function and fatigue, young vs old."""
     if ctx.invoked_subcommand not in NO_ENGINE_COMMANDS:
-        load_engine()
+        load_engine(simulation=ctx.invoked_subcommand not in RESULTS_ONLY_COMMANDS)
 
 
-def load_engine() -> None:
-    """Import numba and the engine, and initialise numba's CPU target, with the cyclic
-    garbage collector paused.
+def load_engine(simulation: bool = True) -> None:
+    """Import numba and (with ``simulation``) the engine, and initialise numba's CPU
+    target, with the cyclic garbage collector paused.
 
     These imports create some million objects; the collector, triggered by the
     allocations, traverses all of them again and again (measured: numba's import, its
@@ -93,7 +95,8 @@ def load_engine() -> None:
         from nmrun._jit import initialise_numba_without_blas
 
         initialise_numba_without_blas()
-        import nmrun.engine.simulation  # noqa: F401  (the kernels' dispatchers, the schemas)
+        if simulation:
+            import nmrun.engine.simulation  # noqa: F401  (the kernels' dispatchers, schemas)
     finally:
         gc.freeze()
         gc.enable()

@@ -228,3 +228,17 @@ def test_loading_the_engine_pauses_the_collector_and_restores_it():
     load_engine()
     assert gc.isenabled()  # on again for the command itself
     assert "nmrun.engine.simulation" in sys.modules and "numba" in sys.modules
+
+
+def test_reading_results_does_not_import_the_simulation_engine():
+    """``nmrun plot`` and ``nmrun export`` read files: numba is initialised for the pathway
+    functions, but the engine (kernels, schemas) is not imported at start-up."""
+    code = (
+        "import sys\n"
+        "from nmrun.cli.app import load_engine\n"
+        "load_engine(simulation=False)\n"
+        "print('numba' in sys.modules, 'nmrun.engine.simulation' in sys.modules)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True", "False"]
