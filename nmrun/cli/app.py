@@ -63,6 +63,10 @@ def _version(value: bool) -> None:
 NO_ENGINE_COMMANDS = frozenset({"params", "protocols"})
 # Commands that read results files: numba, but not the simulation engine.
 RESULTS_ONLY_COMMANDS = frozenset({"plot", "export"})
+# Of those, the ones that call no numba function: export reads a results file through the
+# engine's layout, which imports numba; initialising numba's CPU target (~0.25 s) is left
+# to the first call of a numba function, which never comes.
+NO_NUMBA_CALL_COMMANDS = frozenset({"export"})
 
 
 @app.callback()
@@ -74,13 +78,17 @@ def main(
     ] = False,
 ) -> None:
     """nmrun: neuromuscular function and fatigue, young vs old."""
-    if ctx.invoked_subcommand not in NO_ENGINE_COMMANDS:
-        load_engine(simulation=ctx.invoked_subcommand not in RESULTS_ONLY_COMMANDS)
+    command = ctx.invoked_subcommand
+    if command not in NO_ENGINE_COMMANDS:
+        load_engine(
+            simulation=command not in RESULTS_ONLY_COMMANDS,
+            initialise=command not in NO_NUMBA_CALL_COMMANDS,
+        )
 
 
-def load_engine(simulation: bool = True) -> None:
-    """Import numba and (with ``simulation``) the engine, and initialise numba's CPU
-    target, with the cyclic garbage collector paused.
+def load_engine(simulation: bool = True, initialise: bool = True) -> None:
+    """Import numba and (with ``simulation``) the engine, and (with ``initialise``)
+    initialise numba's CPU target, with the cyclic garbage collector paused.
 
     These imports create some million objects; the collector, triggered by the
     allocations, traverses all of them again and again (measured: numba's import, its
@@ -94,7 +102,8 @@ def load_engine(simulation: bool = True) -> None:
     try:
         from nmrun._jit import initialise_numba_without_blas
 
-        initialise_numba_without_blas()
+        if initialise:
+            initialise_numba_without_blas()
         if simulation:
             import nmrun.engine.simulation  # noqa: F401  (the kernels' dispatchers, schemas)
     finally:

@@ -109,3 +109,20 @@ def test_end_to_end_as_a_user(tmp_path):
     bad = run("plot", "short.yaml")
     assert bad.returncode == 2 and bad.stderr.startswith("error: short.yaml")
     assert bad.stderr.count("\n") == 1
+
+
+def test_export_never_initialises_numba(result, tmp_path):
+    """Export reads and writes files only: numba's CPU target (its implementation
+    registries, ~0.25 s) is never initialised, and the CSV files are written."""
+    out = tmp_path / "csv"
+    code = (
+        "import sys\n"
+        "from nmrun.cli import app\n"
+        f"app(['export', {str(result)!r}, '--csv', {str(out)!r}, '-q'], prog_name='nmrun',"
+        " standalone_mode=False)\n"
+        "print('numba' in sys.modules, 'numba.np.arraymath' in sys.modules)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True", "False"]
+    assert (out / "timeseries.csv").stat().st_size > 0

@@ -231,8 +231,9 @@ def test_loading_the_engine_pauses_the_collector_and_restores_it():
 
 
 def test_reading_results_does_not_import_the_simulation_engine():
-    """``nmrun plot`` and ``nmrun export`` read files: numba is initialised for the pathway
-    functions, but the engine (kernels, schemas) is not imported at start-up."""
+    """``nmrun plot`` and ``nmrun export`` read files: the engine (kernels, schemas) is not
+    imported at start-up (plot initialises numba for the pathway functions; export never
+    calls one, test_export_command.py)."""
     code = (
         "import sys\n"
         "from nmrun.cli.app import load_engine\n"
