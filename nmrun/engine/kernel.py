@@ -88,9 +88,7 @@ from nmrun.model.muscle import (
     G_LCE_OPT,
     G_Q_MIN,
     G_S_PEN,
-    ce_projection_and_reciprocal,
-    ce_rate_slope_force_from,
-    linearly_implicit_step,
+    ce_step_vector,
     velocity_activation_factors,
 )
 
@@ -405,8 +403,6 @@ def muscle_pass(
     lce_v,
     fsee_v,
     settled_v,
-    w_v,
-    inv_v,
     dt,
     fmax_v,
     arel_v,
@@ -427,41 +423,16 @@ def muscle_pass(
     ``SETTLE_TOL_M`` is marked settled. Returns the number of those units whose CE length
     is not finite and positive (an integer sum vectorises).
 
-    Two loops over the units: the first writes ``w = lce cos(pen)`` and the CE rate's one
-    reciprocal into the scratch rows ``w_v`` and ``inv_v``, the second does the rest. The
-    same arithmetic as one loop, bit for bit (tests/engine/test_kernel_paths.py); in the
-    kernel a run is ~5 % faster (interleaved A/B, 8 rounds, one thread). The profile of
-    the one loop has its samples piled up behind the step's final division, at the end
-    of one long chain of dependent operations (square root, reciprocal, rate, step);
-    split, each loop's chain is shorter. (Driven on its own, outside the kernel, the
-    one-loop form ran as fast; three loops were slower than two.)
-
     (Computing f_ac = min(1, coef q) inside this loop instead of reading ``fac_v`` made a
     run ~12 % slower: interleaved A/B, 25 rounds.)"""
-    for m in range(n_hot):
-        w_v[m], inv_v[m] = ce_projection_and_reciprocal(
-            lce_v[m],
-            q_v[m],
-            fmax_v[m],
-            arel_v[m],
-            ksee_v[m],
-            lce_opt,
-            c0,
-            fiso_min,
-            s_pen,
-            l_mt,
-            l_slack,
-            ecc_asym,
-        )
     n_bad = 0
     for m in range(n_hot):
         lce_old = lce_v[m]
-        f0, jac, fsee, dfsee = ce_rate_slope_force_from(
+        lce_new, fsee_v[m] = ce_step_vector(
             lce_old,
-            w_v[m],
-            inv_v[m],
             q_v[m],
             fac_v[m],
+            dt,
             fmax_v[m],
             arel_v[m],
             brel_v[m],
@@ -475,7 +446,6 @@ def muscle_pass(
             ecc_asym,
             ecc_slope,
         )
-        lce_new, fsee_v[m] = linearly_implicit_step(lce_old, f0, jac, fsee, dfsee, dt)
         lce_v[m] = lce_new
         rests = q_v[m] == q_min and abs(lce_new - lce_old) <= SETTLE_TOL_M
         settled_v[m] = 1.0 if rests else 0.0
@@ -777,9 +747,6 @@ def advance_one(
     lim_v = X[b, L.X_LIM]
     q_v = np.empty(n)
     fac_v = np.empty(n)
-    # scratch rows between the muscle pass's two loops
-    w_v = np.empty(n)
-    inv_v = np.empty(n)
     # the metabolic pass's new per-unit state (Pi, pH, 10**(pH - pK), ActLim) of a sub-step
     met_v = (np.empty(n), np.empty(n), np.empty(n), np.empty(n))
     # SEE forces and settled flags persist: a settled unit keeps its force from step to step
@@ -904,8 +871,6 @@ def advance_one(
             lce_v,
             fsee_v,
             settled_v,
-            w_v,
-            inv_v,
             dt,
             fmax_v,
             arel_v,

@@ -252,91 +252,8 @@ def ce_step_force(
 
 
 @jit_inline
-def ce_denominators(
+def ce_rate_slope_force_vector(
     lce_m: float,
-    w: float,
-    q: float,
-    fmax: float,
-    arel: float,
-    ksee: float,
-    lce_opt: float,
-    c0: float,
-    fiso_min: float,
-    l_mt: float,
-    l_slack: float,
-    ecc_asym: float,
-) -> tuple[float, float, float, float, float, float, float, float, bool, float, float, float]:
-    """SEE and force-length terms of the CE rate and its denominators, free of divisions.
-
-    ``w = lce cos(pen)`` (:func:`ce_fibre_projection`). Returns ``selp`` (SEE elongation,
-    m, >= 0), ``fsee`` (N), ``fiso``, ``dfiso`` (1/m), ``fq = fmax q`` (N), ``ffi = fq fiso``,
-    ``fa = fiso + arel``, ``ffi_w = ffi w``, ``lin`` (beyond the switch to the linear
-    eccentric continuation) and three denominators ``a1 = lce w``, ``a2 = (fce + arel fq) w``,
-    ``a5 = (A - rr) ffi w``; with ``a3 = ffi`` and ``a4 = fa`` these are the five whose
-    reciprocals :func:`ce_rate_slope_force_from` needs.
-    """
-    # SEE (eq. 18-19)
-    sel = l_mt - w - l_slack
-    selp = sel if sel > 0.0 else 0.0
-    fsee = ksee * selp * selp
-    # force-length (eq. 14)
-    x = lce_m * (1.0 / lce_opt)
-    fiso_raw = c0 * x * x - 2.0 * c0 * x + c0 + 1.0
-    floored = fiso_raw < fiso_min
-    fiso = fiso_min if floored else fiso_raw
-    dfiso = 0.0 if floored else 2.0 * c0 * (x - 1.0) * (1.0 / lce_opt)
-    fq = fmax * q
-    ffi = fq * fiso
-    fa = fiso + arel
-    r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * (ecc_asym - 1.0)
-    # Every denominator, free of divisions: the CE force fce = fsee lce / w along the fibres,
-    # so fce w = fsee lce; rr = fn / fiso = fce / ffi >= r_sw is tested as a product.
-    fce_w = fsee * lce_m
-    ffi_w = ffi * w
-    lin = fce_w >= r_sw * ffi_w
-    a1 = lce_m * w  # 1/lce = w/a1, 1/cos(pen) = lce**2/a1
-    a2 = fce_w + arel * fq * w  # (fce + arel fq) w
-    a5 = (ecc_asym - r_sw) * ffi_w if lin else ecc_asym * ffi_w - fce_w  # (A - rr) ffi w
-    return selp, fsee, fiso, dfiso, fq, ffi, fa, ffi_w, lin, a1, a2, a5
-
-
-@jit_inline
-def ce_fibre_projection(lce_m: float, s_pen: float) -> float:
-    """``w = lce cos(pen) = sqrt(lce**2 - s_pen**2)`` (eq. 17), the sine ratio capped."""
-    l2 = lce_m * lce_m
-    return math.sqrt(max(l2 - s_pen * s_pen, l2 * (1.0 - MAX_PENNATION_SINE * MAX_PENNATION_SINE)))
-
-
-@jit_inline
-def ce_projection_and_reciprocal(
-    lce_m: float,
-    q: float,
-    fmax: float,
-    arel: float,
-    ksee: float,
-    lce_opt: float,
-    c0: float,
-    fiso_min: float,
-    s_pen: float,
-    l_mt: float,
-    l_slack: float,
-    ecc_asym: float,
-) -> tuple[float, float]:
-    """First half of the CE rate: ``w`` and the one reciprocal ``1/(a1 a2 a3 a4 a5)`` from
-    which :func:`ce_rate_slope_force_from` takes all five (``1/a = b/(ab)``; the product
-    stays within about 1e-15 .. 1e5, far from underflow and overflow)."""
-    w = ce_fibre_projection(lce_m, s_pen)
-    _selp, _fsee, _fiso, _dfiso, _fq, ffi, fa, _ffi_w, _lin, a1, a2, a5 = ce_denominators(
-        lce_m, w, q, fmax, arel, ksee, lce_opt, c0, fiso_min, l_mt, l_slack, ecc_asym
-    )
-    return w, 1.0 / (a1 * a2 * ffi * fa * a5)
-
-
-@jit_inline
-def ce_rate_slope_force_from(
-    lce_m: float,
-    w: float,
-    inv_all: float,
     q: float,
     fac: float,
     fmax: float,
@@ -352,23 +269,53 @@ def ce_rate_slope_force_from(
     ecc_asym: float,
     ecc_slope: float,
 ) -> tuple[float, float, float, float]:
-    """Second half of the CE rate: :func:`ce_rate_slope_force_vector` given ``w`` and
-    ``inv_all`` from :func:`ce_projection_and_reciprocal`. The denominators are recomputed
-    (cheap multiplies) rather than stored between the halves."""
-    selp, fsee, fiso, dfiso, fq, ffi, fa, ffi_w, lin, a1, a2, a5 = ce_denominators(
-        lce_m, w, q, fmax, arel, ksee, lce_opt, c0, fiso_min, l_mt, l_slack, ecc_asym
-    )
+    """:func:`ce_rate_slope_force` with the geometry unpacked and f_ac (``fac``) given.
+
+    Written without branches (both Hill branches are computed and one is selected) so that
+    the kernel's loop over units, which inlines it, compiles to SIMD code. Divisions are
+    what the unit loop spends its time on, so every denominator is first written without
+    a division and all five reciprocals come from one (``1/a = b/(ab)``; the product stays
+    within about 1e-15 .. 1e5, far from underflow and overflow): with the step itself, two
+    divisions per unit-step instead of thirteen. Reciprocals of geometry constants are
+    loop-invariant and hoisted out of the unit loop by the compiler.
+    """
+    # pennation (eq. 17): w = lce cos(pen) = sqrt(lce**2 - s_pen**2), sine ratio capped
+    l2 = lce_m * lce_m
+    w = math.sqrt(max(l2 - s_pen * s_pen, l2 * (1.0 - MAX_PENNATION_SINE * MAX_PENNATION_SINE)))
+    # SEE (eq. 18-19)
+    sel = l_mt - w - l_slack
+    selp = sel if sel > 0.0 else 0.0
+    fsee = ksee * selp * selp
+    # force-length (eq. 14)
+    x = lce_m * (1.0 / lce_opt)
+    fiso_raw = c0 * x * x - 2.0 * c0 * x + c0 + 1.0
+    floored = fiso_raw < fiso_min
+    fiso = fiso_min if floored else fiso_raw
+    dfiso = 0.0 if floored else 2.0 * c0 * (x - 1.0) * (1.0 / lce_opt)
+    fq = fmax * q
+    ffi = fq * fiso
+    fa = fiso + arel
     am1 = ecc_asym - 1.0
     r_sw = 1.0 + ECCENTRIC_LINEAR_FROM * am1
-    # the five reciprocals from the one (prefix and suffix products of the others)
-    a3, a4 = ffi, fa
+    # Every denominator, free of divisions: the CE force fce = fsee lce / w along the fibres,
+    # so fce w = fsee lce; rr = fn / fiso = fce / ffi >= r_sw is tested as a product.
+    fce_w = fsee * lce_m
+    ffi_w = ffi * w
+    lin = fce_w >= r_sw * ffi_w
+    a1 = lce_m * w  # 1/lce = w/a1, 1/cos(pen) = lce**2/a1
+    a2 = fce_w + arel * fq * w  # (fce + arel fq) w
+    a3 = ffi  # fq fiso
+    a4 = fa  # fiso + arel
+    a5 = (ecc_asym - r_sw) * ffi_w if lin else ecc_asym * ffi_w - fce_w  # (A - rr) ffi w
+    # one division for all five reciprocals (prefix and suffix products of the others)
     p12 = a1 * a2
     p123 = p12 * a3
     p1234 = p123 * a4
     s45 = a4 * a5
     s345 = a3 * s45
+    inv_all = 1.0 / (p1234 * a5)
     inv_l = w * s345 * a2 * inv_all
-    inv_cp = lce_m * lce_m * s345 * a2 * inv_all
+    inv_cp = l2 * s345 * a2 * inv_all
     inv_den_c = w * a1 * s345 * inv_all  # 1/(fce + arel fq)
     inv_ffi = p12 * s45 * inv_all
     inv_fa = p123 * a5 * inv_all
@@ -400,56 +347,6 @@ def ce_rate_slope_force_from(
 
 
 @jit_inline
-def ce_rate_slope_force_vector(
-    lce_m: float,
-    q: float,
-    fac: float,
-    fmax: float,
-    arel: float,
-    brel: float,
-    ksee: float,
-    lce_opt: float,
-    c0: float,
-    fiso_min: float,
-    s_pen: float,
-    l_mt: float,
-    l_slack: float,
-    ecc_asym: float,
-    ecc_slope: float,
-) -> tuple[float, float, float, float]:
-    """:func:`ce_rate_slope_force` with the geometry unpacked and f_ac (``fac``) given.
-
-    Written without branches (both Hill branches are computed and one is selected) so that
-    the kernel's loops over units, which inline it, compile to SIMD code. Divisions are
-    what a unit loop spends its time on, so every denominator is first written without a
-    division and all five reciprocals come from one: with the step itself, two divisions
-    per unit-step instead of thirteen. Reciprocals of geometry constants are loop-invariant
-    and hoisted out of the unit loop by the compiler. The kernel runs the two halves
-    (:func:`ce_projection_and_reciprocal`, :func:`ce_rate_slope_force_from`) in two loops
-    (:func:`nmrun.engine.kernel.muscle_pass`); this is the two in one, for one unit.
-    """
-    w, inv_all = ce_projection_and_reciprocal(
-        lce_m, q, fmax, arel, ksee, lce_opt, c0, fiso_min, s_pen, l_mt, l_slack, ecc_asym
-    )
-    return ce_rate_slope_force_from(
-        lce_m, w, inv_all, q, fac, fmax, arel, brel, ksee, lce_opt, c0, fiso_min, s_pen,
-        l_mt, l_slack, ecc_asym, ecc_slope,
-    )  # fmt: skip
-
-
-@jit_inline
-def linearly_implicit_step(
-    lce_m: float, f0: float, jac: float, fsee: float, dfsee: float, dt_s: float
-) -> tuple[float, float]:
-    """The CE length after one linearly-implicit step and the SEE force there, to first
-    order (:func:`ce_step_force`), from the rate ``f0``, its slope ``jac`` and the force
-    ``fsee`` and its slope at the old length (no branches)."""
-    den = max(1.0 - dt_s * jac, 1.0)
-    d = dt_s * f0 / den
-    return lce_m + d, max(fsee + dfsee * d, 0.0)
-
-
-@jit_inline
 def ce_step_vector(
     lce_m: float,
     q: float,
@@ -468,7 +365,7 @@ def ce_step_vector(
     ecc_asym: float,
     ecc_slope: float,
 ) -> tuple[float, float]:
-    """:func:`ce_step_force` for one unit from the branch-free halves the kernel uses."""
+    """:func:`ce_step_force` for the kernel's vectorised unit loop (no branches)."""
     f0, jac, fsee, dfsee = ce_rate_slope_force_vector(
         lce_m,
         q,
@@ -486,7 +383,9 @@ def ce_step_vector(
         ecc_asym,
         ecc_slope,
     )
-    return linearly_implicit_step(lce_m, f0, jac, fsee, dfsee, dt_s)
+    den = max(1.0 - dt_s * jac, 1.0)
+    d = dt_s * f0 / den
+    return lce_m + d, max(fsee + dfsee * d, 0.0)
 
 
 @jit
