@@ -195,8 +195,25 @@ sys.meta_path.remove(hook)
 """
 
 
+# typer's own start-up, under the params and protocols commands: an app of two commands
+# with one option each (typer >= 0.26 coerces parameters through pydantic).
+TYPER_FLOOR = """
+import typer
+app = typer.Typer()
+@app.command()
+def show(name: str, json: bool = typer.Option(False, "--json")):
+    print(name)
+@app.command()
+def other(x: int = 1):
+    pass
+app(["show", "young"])
+"""
+
+
 def bench_memory() -> dict[str, float]:
     child(NUMBA_FLOOR + PRINT_HWM)  # bytecode written
+    child(TYPER_FLOOR)
+    typer_wall = min(child(TYPER_FLOOR)[0] for _ in range(3))
     numba_wall, out = min(child(NUMBA_FLOOR + PRINT_HWM) for _ in range(3))
     numba_floor = int(out.split()[-1]) / 1024.0
     numpy_wall, out = min(child("import numpy\n" + PRINT_HWM) for _ in range(3))
@@ -230,6 +247,7 @@ def bench_memory() -> dict[str, float]:
         "python_numpy_numba_rss_MB": numba_floor,
         "python_numpy_wall_s": numpy_wall,
         "python_numpy_numba_wall_s": numba_wall,
+        "typer_app_wall_s": typer_wall,
     }
 
 
@@ -469,6 +487,11 @@ def print_table(r: dict) -> None:
         (
             "  floor: python + numpy, python + numpy + numba initialised (best of 3)",
             f"{mem['python_numpy_wall_s']:.2f} / {mem['python_numpy_numba_wall_s']:.2f} s",
+            "",
+        ),
+        (
+            "  floor: a two-command typer app (typer's own start-up, best of 3)",
+            f"{mem['typer_app_wall_s']:.2f} s",
             "",
         ),
         ("peak RSS, nmrun --version (imports only)", f"{mem['cli_version_rss_MB']:.0f} MB", ""),
