@@ -182,7 +182,7 @@ print(int(hwm.split()[1]))
 # while numba initialises its CPU target): the floor under any numba-based simulate.
 NUMBA_FLOOR = """
 import gc, importlib.abc, sys
-gc.disable()  # as the command line loads numba (nmrun.cli.app.load_engine)
+gc.disable()  # as the command line loads numba (nmrun.engine.load_engine)
 import numpy, numba
 class Hide(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):

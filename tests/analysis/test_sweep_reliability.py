@@ -203,6 +203,28 @@ def _slow(X: np.ndarray) -> np.ndarray:
     return X[:, 0]
 
 
+def test_workers_of_nmrun_runs_load_the_engine_at_start_and_others_do_not():
+    """A spawned worker whose batches run nmrun loads numba and the kernels in its
+    initialiser, with the collector paused (as the command line does); a worker of a plain
+    function loads neither."""
+    from nmrun.analysis.sweep.execute import runs_nmrun
+
+    assert runs_nmrun(S.ModelEvaluator({}, (), None, ()))
+    assert not runs_nmrun(S.VectorModel(_slow))
+    code = (
+        "import gc, sys\n"
+        "from nmrun.analysis.sweep.execute import _init_worker\n"
+        "_init_worker(1, None, engine=sys.argv[1] == 'yes')\n"
+        "print('nmrun.engine.simulation' in sys.modules, gc.isenabled())\n"
+    )
+    for engine, loaded in (("yes", "True"), ("no", "False")):
+        proc = subprocess.run(
+            [sys.executable, "-c", code, engine], capture_output=True, text=True, timeout=300
+        )
+        assert proc.returncode == 0, proc.stderr
+        assert proc.stdout.split() == [loaded, "True"]
+
+
 def test_a_dead_worker_is_a_clean_error():
     X = np.zeros((4, 3))
     gen = S.execute(S.VectorModel(_slow), X, [np.array([0, 1]), np.array([2, 3])], workers=2)

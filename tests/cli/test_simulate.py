@@ -222,7 +222,7 @@ def test_set_runs_are_named_and_never_land_on_the_baseline(tmp_path):
 def test_loading_the_engine_pauses_the_collector_and_restores_it():
     import gc
 
-    from nmrun.cli.app import load_engine
+    from nmrun.engine import load_engine
 
     assert gc.isenabled()
     load_engine()
@@ -236,7 +236,7 @@ def test_reading_results_does_not_import_the_simulation_engine():
     calls one, test_export_command.py)."""
     code = (
         "import sys\n"
-        "from nmrun.cli.app import load_engine\n"
+        "from nmrun.engine import load_engine\n"
         "load_engine(simulation=False)\n"
         "print('numba' in sys.modules, 'nmrun.engine.simulation' in sys.modules)\n"
     )

@@ -73,24 +73,36 @@ def _watch_parent(parent: int, period_s: float = 0.5) -> None:
     threading.Thread(target=watch, name="nmrun-watch-parent", daemon=True).start()
 
 
-def _init_worker(threads: int, parent: int | None = None) -> None:
+def _init_worker(threads: int, parent: int | None = None, engine: bool = False) -> None:
+    """Set up a spawned worker: Ctrl-C left to the parent, ended with its parent, numba's
+    thread count; with ``engine`` (its batches run nmrun), numba and the kernels loaded
+    with the collector paused, as the command line loads them (~0.15 s a worker)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     if parent is not None:
         _watch_parent(parent)
+    if engine:
+        from nmrun.engine import load_engine
+
+        load_engine()
     with contextlib.suppress(Exception):
         import numba
 
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
 
 
-def _with_parallel(evaluate: Callable[[np.ndarray], BatchOutput], parallel: bool) -> Any:
-    """The evaluator with its ``parallel`` field set (a dataclass that has one: a
-    :class:`ModelEvaluator` or another evaluator of nmrun runs)."""
-    if isinstance(evaluate, ModelEvaluator) or (
+def runs_nmrun(evaluate: Callable[[np.ndarray], BatchOutput]) -> bool:
+    """Whether the evaluator runs nmrun simulations: a :class:`ModelEvaluator` or another
+    dataclass with a ``parallel`` field (the evaluators of nmrun runs)."""
+    return isinstance(evaluate, ModelEvaluator) or (
         is_dataclass(evaluate) and "parallel" in {f.name for f in fields(evaluate)}
-    ):
+    )
+
+
+def _with_parallel(evaluate: Callable[[np.ndarray], BatchOutput], parallel: bool) -> Any:
+    """The evaluator with its ``parallel`` field set, if it runs nmrun (:func:`runs_nmrun`)."""
+    if runs_nmrun(evaluate):
         return replace(evaluate, parallel=parallel)
     return evaluate
 
@@ -122,7 +134,7 @@ def execute(
         max_workers=workers,
         mp_context=mp.get_context("spawn"),  # numba's OpenMP layer is not fork-safe
         initializer=_init_worker,
-        initargs=(threads, os.getpid()),
+        initargs=(threads, os.getpid(), runs_nmrun(evaluate)),
     )
     from concurrent.futures.process import BrokenProcessPool
 
