@@ -76,7 +76,8 @@ def _watch_parent(parent: int, period_s: float = 0.5) -> None:
 def _init_worker(threads: int, parent: int | None = None, engine: bool = False) -> None:
     """Set up a spawned worker: Ctrl-C left to the parent, ended with its parent, numba's
     thread count; with ``engine`` (its batches run nmrun), numba and the kernels loaded
-    with the collector paused, as the command line loads them (~0.15 s a worker)."""
+    with the collector paused, as the command line loads them (a 32-run sweep grid on
+    two workers: ~0.6 s less)."""
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
