@@ -113,6 +113,26 @@ jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
 jit_inline = numba.njit(
     cache=True, nogil=True, error_model="numpy", inline="always", fastmath=FASTMATH
 )
+
+
+def _without_refcounts() -> dict[str, bool]:
+    """numba's (private) option that compiles a function without its runtime, if this
+    numba has it: no reference counting of arrays, and no allocation either."""
+    from numba.core.cpu import CPUTargetOptions
+
+    return {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+
+
+# For the kernel's step loop, whose arrays all come from its caller and outlive the call
+# (kernel.advance_steps). numba counts the references to an array's memory with an atomic
+# add wherever an array is bound to a variable; its pruning of those counts fails in the
+# loop's multi-way branches around inlined passes, which left ~20 atomic operations per
+# step (~20 % of a run, counted and timed). Compiled without the runtime, the function
+# has none; the numba functions it calls inherit the setting when compiled for it, so they
+# must not allocate either (numba refuses to compile them if they do).
+jit_no_refcounts = numba.njit(
+    cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH, **_without_refcounts()
+)
 # For sums over units (the tendon force): reassociation lets LLVM add
 # in SIMD lanes; the result differs from a serial sum only in the last bits.
 jit_reassoc = numba.njit(

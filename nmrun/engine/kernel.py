@@ -42,7 +42,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from nmrun._jit import jit, jit_inline, jit_reassoc
+from nmrun._jit import jit, jit_inline, jit_no_refcounts, jit_reassoc
 from nmrun.engine import layout as L
 from nmrun.engine.modes import (
     MODE_EXCITATION,
@@ -530,10 +530,11 @@ def metabolism_pass(
             p[L.P_PCR_K], met_v,
         )  # fmt: skip
     pi_v, ph_v, y_v, lim_v = met_v
-    X[b, L.X_PI] = pi_v
-    X[b, L.X_PH] = ph_v
-    X[b, L.X_PH_POWER] = y_v
-    X[b, L.X_LIM] = lim_v
+    for m in range(X.shape[2]):  # element by element: no temporary (no allocation)
+        X[b, L.X_PI, m] = pi_v[m]
+        X[b, L.X_PH, m] = ph_v[m]
+        X[b, L.X_PH_POWER, m] = y_v[m]
+        X[b, L.X_LIM, m] = lim_v[m]
     if n_bad == 0:
         return -1
     return first_unit_outside(ph_v, L.PH_FAULT_MIN, L.PH_FAULT_MAX)
@@ -676,14 +677,15 @@ def record_sample_pass(
 @jit
 def _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v):
     """Store the per-unit state advance_one holds in separate arrays back into X."""
-    X[b, L.X_FSEE] = fsee_v
-    X[b, L.X_SETTLED] = settled_v
-    X[b, L.X_RECRUITED] = rec_v
-    X[b, L.X_COUNTER] = cnt_v
-    X[b, L.X_FR] = fr_v
-    X[b, L.X_ACT] = act_v
-    X[b, L.X_GACT] = gact_v
-    X[b, L.X_QSUM] = qsum_v
+    for m in range(X.shape[2]):  # element by element: no temporary (no allocation)
+        X[b, L.X_FSEE, m] = fsee_v[m]
+        X[b, L.X_SETTLED, m] = settled_v[m]
+        X[b, L.X_RECRUITED, m] = rec_v[m]
+        X[b, L.X_COUNTER, m] = cnt_v[m]
+        X[b, L.X_FR, m] = fr_v[m]
+        X[b, L.X_ACT, m] = act_v[m]
+        X[b, L.X_GACT, m] = gact_v[m]
+        X[b, L.X_QSUM, m] = qsum_v[m]
 
 
 @jit
@@ -737,33 +739,89 @@ def advance_one(
     if Z[b, L.Z_STOP_STEP] >= 0.0:
         return L.STATUS_STOPPED
     n = X.shape[2]
+    # Scratch arrays, made once per chunk (not per step), as separate allocations: LLVM
+    # vectorises the passes only when the arrays they write are separate (as rows of one
+    # array, X, they run their scalar fallback: 3.5x slower in isolation). The state they
+    # hold is copied from X here and stored back into X on every exit of the steps.
+    scratch = (
+        np.empty(n),  # q
+        np.empty(n),  # f_ac
+        np.empty(n),  # the metabolic pass's new Pi, pH, 10**(pH - pK), ActLim
+        np.empty(n),
+        np.empty(n),
+        np.empty(n),
+        X[b, L.X_FSEE].copy(),  # persist: a settled unit keeps its force
+        X[b, L.X_SETTLED].copy(),
+        X[b, L.X_RECRUITED].copy(),
+        X[b, L.X_COUNTER].copy(),
+        X[b, L.X_FR].copy(),
+        X[b, L.X_ACT].copy(),
+        X[b, L.X_GACT].copy(),
+        X[b, L.X_QSUM].copy(),
+        np.empty(n),  # interpulse intervals
+    )
+    return advance_steps(
+        b, k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg,
+        save_units, scratch,
+    )  # fmt: skip
+
+
+@jit_no_refcounts
+def advance_steps(
+    b,
+    k0,
+    k1,
+    dt,
+    mode_g,
+    value_g,
+    contr_g,
+    drive_g,
+    stride,
+    P,
+    G,
+    U,
+    X,
+    Z,
+    ts,
+    uo,
+    seg,
+    save_units,
+    scratch,
+):
+    """The steps of :func:`advance_one`, with its scratch arrays. Compiled without
+    reference counting: every array it touches is owned by its caller for the whole call,
+    and numba's counting of array references (an atomic add at each binding of an array to
+    a variable) cost ~20 % of a run in the step loop's branches."""
+    (
+        q_v,
+        fac_v,
+        met_pi_v,
+        met_ph_v,
+        met_y_v,
+        met_lim_v,
+        fsee_v,
+        settled_v,
+        rec_v,
+        cnt_v,
+        fr_v,
+        act_v,
+        gact_v,
+        qsum_v,
+        ipi_v,
+    ) = scratch
+    met_v = (met_pi_v, met_ph_v, met_y_v, met_lim_v)
+    n = X.shape[2]
     g = G[b]
     p = P[b]
     n_steps = mode_g.shape[0]
     n_met = int(p[L.P_MET_SUBSTEPS])
     dt_met = n_met * dt
-    # per-unit rows and scratch arrays, made once per chunk (not per step)
     lce_v = X[b, L.X_LCE]
     lim_v = X[b, L.X_LIM]
-    q_v = np.empty(n)
-    fac_v = np.empty(n)
-    # the metabolic pass's new per-unit state (Pi, pH, 10**(pH - pK), ActLim) of a sub-step
-    met_v = (np.empty(n), np.empty(n), np.empty(n), np.empty(n))
-    # SEE forces and settled flags persist: a settled unit keeps its force from step to step
-    fsee_v = X[b, L.X_FSEE].copy()
-    settled_v = X[b, L.X_SETTLED].copy()
-    # The state that the activation pass writes is held in separate arrays over the chunk
-    # and stored back into X on every exit: LLVM vectorises the pass only when the arrays
-    # it writes are separate allocations (as rows of one array, X, it runs its scalar
-    # fallback: 3.5x slower in isolation).
-    rec_v = X[b, L.X_RECRUITED].copy()
-    cnt_v = X[b, L.X_COUNTER].copy()
-    fr_v = X[b, L.X_FR].copy()
-    act_v = X[b, L.X_ACT].copy()
-    gact_v = X[b, L.X_GACT].copy()
-    qsum_v = X[b, L.X_QSUM].copy()
     rt_v, pfr_v = U[b, L.U_RT], U[b, L.U_PFR]
-    rt_min = rt_v.min()  # below it no unit fires (firing_rate_Hz)
+    rt_min = np.inf  # below it no unit fires (firing_rate_Hz)
+    for m in range(n):
+        rt_min = min(rt_min, rt_v[m])
     aon_v, aoff_v = U[b, L.U_ACT_ON], U[b, L.U_ACT_OFF]
     fmax_v, arel_v, brel_v, ksee_v = U[b, L.U_FMAX], U[b, L.U_AREL], U[b, L.U_BREL], U[b, L.U_KSEE]
     fr_gain, mfr, ca_on = p[L.P_FR_GAIN], p[L.P_MFR], p[L.P_CA_ON_STEPS]
@@ -775,7 +833,6 @@ def advance_one(
     n_hot = n
     # the drive of the previous step's activation pass (none yet in this chunk): while it
     # stays the same, so do the firing rates and intervals (ipi_v, in steps)
-    ipi_v = np.empty(n)
     prev_mode, prev_drive, prev_val, prev_m0 = -1, np.nan, np.nan, -1
     # every activation at 0 after a relaxation pass (none known yet in this chunk)
     relaxed = False

@@ -46,3 +46,15 @@ def test_a_general_pcr_exponent_takes_the_power_and_agrees_with_the_square_root(
     for name in ("torque_Nm", "pi_mM", "ph"):
         np.testing.assert_allclose(power[name], root[name], rtol=1e-8, atol=1e-9)
     assert root["pi_mM"].max() > root["pi_mM"][0] + 1.0  # Pi rose in the contraction
+
+
+def test_the_step_loop_is_compiled_without_reference_counting():
+    """numba's reference counting left ~20 atomic operations per step in the step loop's
+    branches (~20 % of a run): the loop is compiled without numba's runtime (a numba
+    without that option compiles it with the runtime: slower, the same numbers)."""
+    from numba.core.cpu import CPUTargetOptions
+
+    from nmrun.engine import kernel
+
+    expected = False if hasattr(CPUTargetOptions, "_nrt") else None
+    assert kernel.advance_steps.targetoptions.get("_nrt") is expected
