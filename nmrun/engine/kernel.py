@@ -855,6 +855,27 @@ def advance_steps(
         ct = Z[b, L.Z_CT]
         rt = Z[b, L.Z_RT]
         sample_now = (k + 1) % stride == 0
+        # A step of a rest in which nothing moves any more (every activation at 0, every
+        # CE settled: the muscle, its tendon force and the torque stay as they are) that is
+        # neither a sample nor the end of a metabolic sub-step: what the full step below
+        # would do, without its passes. Only the glycolytic activations and the rest clock
+        # advance.
+        if (
+            relaxed
+            and n_hot == 0
+            and mode == MODE_REST
+            and c < 0
+            and prev_c < 0
+            and not sample_now
+            and (k + 1) % n_met != 0
+        ):
+            relaxed_pass(gly_off, q_min, gact_v, qsum_v)
+            Z[b, L.Z_S] = 0.0
+            Z[b, L.Z_RT] = rt + dt
+            if resp >= 0:
+                record_contraction_pass(seg, b, resp, k, Z[b, L.Z_TORQUE], dt, False)
+            Z[b, L.Z_BELOW] = 0.0
+            continue
 
         # 1. controller
         s, target = controller_pass(

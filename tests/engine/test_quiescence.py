@@ -125,3 +125,26 @@ def test_relaxed_pass_is_the_relaxation_pass_once_every_activation_is_zero():
     for a, b in zip(full, short, strict=True):
         np.testing.assert_array_equal(a, b)
     assert np.all(q == 0.01) and np.all(gact > 0.0)
+
+
+def test_a_rest_where_nothing_moves_steps_as_the_full_step_does():
+    """Once every activation is 0 and every CE settled, a rest step that is neither a
+    sample nor a metabolic sub-step's end skips the passes. Sampled every step (1 ms), no
+    step is skipped; sampled every 10 ms, nine in ten are: every common sample, and every
+    contraction record, must be the same to the last bit."""
+    steps = [
+        {"rest": {"duration_s": 0.2}},
+        {"target": {"duration_s": 2.0, "level": 110}},
+        {"rest": {"duration_s": 8.0}},  # settled ~4 s into it
+        {"target": {"duration_s": 1.0, "level": 50}},
+        {"rest": {"duration_s": 2.0}},
+    ]
+    p = load_params("young")
+    every_step = Simulation(p, short_protocol(steps, period_s=0.001)).run()
+    skipping = Simulation(p, short_protocol(steps, period_s=0.01)).run()
+    for name, series in skipping.series.items():
+        np.testing.assert_array_equal(series, every_step.series[name][::10], err_msg=name)
+    for name, values in skipping.contractions.items():  # kept at 1 ms in the kernel
+        np.testing.assert_array_equal(values, every_step.contractions[name], err_msg=name)
+    late_rest = every_step["torque_Nm"][6000:10000]
+    assert np.all(late_rest == late_rest[-1])  # the muscle was frozen there
