@@ -272,9 +272,7 @@ def truncated_grid(grid: Grid, n_steps: int) -> Grid:
         contraction=grid.contraction[:n_steps],
         contraction_start_s=start,
         contraction_duration_s=dur,
-        intensity=grid.intensity[:n_steps],
-        until_fraction=grid.until_fraction[:n_steps],
-        until_steps=grid.until_steps[:n_steps],
+        drive=grid.drive[:, :n_steps],
     )
 
 
@@ -498,8 +496,7 @@ class BatchSimulation:
     ) -> None:
         """Step the kernel over the grid in chunks; a numerical fault raises with the
         partial trace."""
-        drive = np.stack([grid.intensity, grid.until_fraction, grid.until_steps])
-        assert drive.shape[0] == L.ND
+        drive = grid.drive  # [L.ND, n_steps], rows in the layout's order (test_layout.py)
         k0 = 0
         while k0 < grid.n_steps:
             k1 = min(grid.n_steps, k0 + chunk)

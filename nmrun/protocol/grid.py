@@ -36,18 +36,27 @@ class Grid:
     contraction: np.ndarray  # int32 [n_steps]: contraction index, -1 in rest
     contraction_start_s: np.ndarray  # float64 [n_contractions]
     contraction_duration_s: np.ndarray  # float64 [n_contractions]
-    # float64 [n_steps]: fraction of the units a stimulate step reaches (1 otherwise)
-    intensity: np.ndarray | None = None
-    # float64 [n_steps]: task-failure threshold (fraction of target; NaN: none) and the
-    # number of steps below it that end the run
-    until_fraction: np.ndarray | None = None
-    until_steps: np.ndarray | None = None
+    # float64 [3, n_steps], the rows in the kernel's order (engine.layout.DRIVE_SPACE):
+    # the fraction of the units a stimulate step reaches (1 otherwise), the task-failure
+    # threshold (fraction of the target; NaN: none) and the number of steps below it that
+    # end the run. One array, so that the kernel gets it without a copy.
+    drive: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        n = self.mode.size
-        for name, fill in (("intensity", 1.0), ("until_fraction", np.nan), ("until_steps", np.nan)):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, np.full(n, fill))
+        if self.drive is None:
+            object.__setattr__(self, "drive", empty_drive(self.mode.size))
+
+    @property
+    def intensity(self) -> np.ndarray:
+        return self.drive[DRIVE_INTENSITY]
+
+    @property
+    def until_fraction(self) -> np.ndarray:
+        return self.drive[DRIVE_UNTIL_FRACTION]
+
+    @property
+    def until_steps(self) -> np.ndarray:
+        return self.drive[DRIVE_UNTIL_STEPS]
 
     @property
     def n_steps(self) -> int:
@@ -64,6 +73,19 @@ class Grid:
     @property
     def n_contractions(self) -> int:
         return int(self.contraction_start_s.size)
+
+
+#: rows of :attr:`Grid.drive`
+DRIVE_INTENSITY, DRIVE_UNTIL_FRACTION, DRIVE_UNTIL_STEPS = 0, 1, 2
+
+
+def empty_drive(n_steps: int) -> np.ndarray:
+    """A grid's drive rows with nothing in them: every unit reachable, no task failure."""
+    drive = np.empty((3, n_steps))
+    drive[DRIVE_INTENSITY] = 1.0
+    drive[DRIVE_UNTIL_FRACTION] = np.nan
+    drive[DRIVE_UNTIL_STEPS] = np.nan
+    return drive
 
 
 def n_steps_of_rounded(duration_s: float, dt_s: float) -> int:
@@ -92,9 +114,10 @@ def compile_grid(protocol: Protocol, max_steps: int = limits.MAX_TIME_STEPS) -> 
     mode = np.full(total, MODE_REST, dtype=np.int8)
     value = np.zeros(total, dtype=np.float64)
     contraction = np.full(total, -1, dtype=np.int32)
-    intensity = np.ones(total)
-    until_fraction = np.full(total, np.nan)
-    until_steps = np.full(total, np.nan)
+    drive = empty_drive(total)
+    intensity = drive[DRIVE_INTENSITY]
+    until_fraction = drive[DRIVE_UNTIL_FRACTION]
+    until_steps = drive[DRIVE_UNTIL_STEPS]
     starts: list[int] = []
     stops: list[int] = []
     i = 0
@@ -137,7 +160,5 @@ def compile_grid(protocol: Protocol, max_steps: int = limits.MAX_TIME_STEPS) -> 
         contraction=contraction,
         contraction_start_s=first * dt,
         contraction_duration_s=(last - first) * dt,
-        intensity=intensity,
-        until_fraction=until_fraction,
-        until_steps=until_steps,
+        drive=drive,
     )

@@ -15,6 +15,8 @@ from nmrun.engine.simulation import initial_state
 from nmrun.model import muscle
 from nmrun.params.loading import load_params
 from nmrun.params.units import derive_units
+from nmrun.protocol import grid
+from nmrun.protocol.schema import load_protocol
 from nmrun.slots import Slot, SlotSpace, bind, declare
 
 SHIPPED = ["young", "old", "young_two_type", "old_two_type"]
@@ -118,3 +120,15 @@ def test_named_fault_codes():
     assert layout.FAULT_VARS[layout.FAULT_LCE] == "lce_m"
     assert layout.FAULT_VARS[layout.FAULT_PH] == "ph"
     assert len(layout.FAULT_VARS) == layout.NFAULT
+
+
+def test_the_grid_lays_out_its_drive_rows_as_the_kernel_reads_them():
+    assert layout.ND == 3
+    assert (grid.DRIVE_INTENSITY, grid.DRIVE_UNTIL_FRACTION, grid.DRIVE_UNTIL_STEPS) == (
+        layout.D_INTENSITY,
+        layout.D_UNTIL_FRACTION,
+        layout.D_UNTIL_STEPS,
+    )
+    g = grid.compile_grid(load_protocol("sustained_30pct_to_failure"))
+    assert g.drive.flags.c_contiguous and g.drive.shape == (3, g.n_steps)
+    assert np.all(g.intensity == 1.0) and np.isfinite(g.until_fraction).any()
