@@ -676,7 +676,8 @@ def record_sample_pass(
 # ------------------------------------------------------------------ stepping
 @jit
 def _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v):
-    """Store the per-unit state advance_one holds in separate arrays back into X."""
+    """Store the per-unit state the steps hold in separate arrays (advance_one's scratch)
+    back into X."""
     for m in range(X.shape[2]):  # element by element: no temporary (no allocation)
         X[b, L.X_FSEE, m] = fsee_v[m]
         X[b, L.X_SETTLED, m] = settled_v[m]

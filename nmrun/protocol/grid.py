@@ -39,12 +39,8 @@ class Grid:
     # float64 [3, n_steps], the rows in the kernel's order (engine.layout.DRIVE_SPACE):
     # the fraction of the units a stimulate step reaches (1 otherwise), the task-failure
     # threshold (fraction of the target; NaN: none) and the number of steps below it that
-    # end the run. One array, so that the kernel gets it without a copy.
-    drive: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        if self.drive is None:
-            object.__setattr__(self, "drive", empty_drive(self.mode.size))
+    # end the run (:func:`empty_drive`). One array, so that the kernel takes it as it is.
+    drive: np.ndarray
 
     @property
     def intensity(self) -> np.ndarray:
