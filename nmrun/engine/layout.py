@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nmrun.engine.modes import DRIVE_SPACE  # per-step drive (``D[:, k]``): the grid's rows
 from nmrun.model.activation import decay_factor
 from nmrun.model.controller import predicted_max_torque_Nm
 from nmrun.model.metabolism import PI_RISE_FORMS, PROTON_COEF_FORMS, proton_coefficient_norm
@@ -374,16 +375,6 @@ CONTRACTION_SPACE = SlotSpace(
         Slot("PH", "1", "pH at the contraction's last step", key="end_ph"),
         Slot("H2PO4", "mM", "H2PO4 at the contraction's last step", key="end_h2po4_mM"),
         Slot("TPEAK", "s", "time of the peak", key="time_of_peak_s"),
-    ),
-)
-
-#: Per-step drive attributes beside the mode and value (``D[:, k]``, from the protocol grid)
-DRIVE_SPACE = SlotSpace(
-    "D",
-    (
-        Slot("INTENSITY", "1", "fraction of the units a stimulate step reaches (largest first)"),
-        Slot("UNTIL_FRACTION", "1", "task-failure threshold, fraction of the target (NaN: none)"),
-        Slot("UNTIL_STEPS", "steps", "steps below the threshold that end the run"),
     ),
 )
 

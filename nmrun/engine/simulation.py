@@ -496,7 +496,7 @@ class BatchSimulation:
     ) -> None:
         """Step the kernel over the grid in chunks; a numerical fault raises with the
         partial trace."""
-        drive = grid.drive  # [L.ND, n_steps], rows in the layout's order (test_layout.py)
+        drive = grid.drive  # [L.ND, n_steps]: the rows of DRIVE_SPACE
         k0 = 0
         while k0 < grid.n_steps:
             k1 = min(grid.n_steps, k0 + chunk)

@@ -12,6 +12,10 @@ import numpy as np
 
 from nmrun import limits
 from nmrun.engine.modes import (
+    D_INTENSITY,
+    D_UNTIL_FRACTION,
+    D_UNTIL_STEPS,
+    DRIVE_SPACE,
     MODE_EXCITATION,
     MODE_PULSES,
     MODE_REST,
@@ -36,23 +40,23 @@ class Grid:
     contraction: np.ndarray  # int32 [n_steps]: contraction index, -1 in rest
     contraction_start_s: np.ndarray  # float64 [n_contractions]
     contraction_duration_s: np.ndarray  # float64 [n_contractions]
-    # float64 [3, n_steps], the rows in the kernel's order (engine.layout.DRIVE_SPACE):
-    # the fraction of the units a stimulate step reaches (1 otherwise), the task-failure
-    # threshold (fraction of the target; NaN: none) and the number of steps below it that
-    # end the run (:func:`empty_drive`). One array, so that the kernel takes it as it is.
+    # float64 [3, n_steps], the rows of DRIVE_SPACE: the fraction of the units a stimulate
+    # step reaches (1 otherwise), the task-failure threshold (fraction of the target; NaN:
+    # none) and the number of steps below it that end the run (:func:`empty_drive`). One
+    # array, so that the kernel takes it as it is.
     drive: np.ndarray
 
     @property
     def intensity(self) -> np.ndarray:
-        return self.drive[DRIVE_INTENSITY]
+        return self.drive[D_INTENSITY]
 
     @property
     def until_fraction(self) -> np.ndarray:
-        return self.drive[DRIVE_UNTIL_FRACTION]
+        return self.drive[D_UNTIL_FRACTION]
 
     @property
     def until_steps(self) -> np.ndarray:
-        return self.drive[DRIVE_UNTIL_STEPS]
+        return self.drive[D_UNTIL_STEPS]
 
     @property
     def n_steps(self) -> int:
@@ -71,16 +75,12 @@ class Grid:
         return int(self.contraction_start_s.size)
 
 
-#: rows of :attr:`Grid.drive`
-DRIVE_INTENSITY, DRIVE_UNTIL_FRACTION, DRIVE_UNTIL_STEPS = 0, 1, 2
-
-
 def empty_drive(n_steps: int) -> np.ndarray:
     """A grid's drive rows with nothing in them: every unit reachable, no task failure."""
-    drive = np.empty((3, n_steps))
-    drive[DRIVE_INTENSITY] = 1.0
-    drive[DRIVE_UNTIL_FRACTION] = np.nan
-    drive[DRIVE_UNTIL_STEPS] = np.nan
+    drive = np.empty((len(DRIVE_SPACE), n_steps))
+    drive[D_INTENSITY] = 1.0
+    drive[D_UNTIL_FRACTION] = np.nan
+    drive[D_UNTIL_STEPS] = np.nan
     return drive
 
 
@@ -111,9 +111,9 @@ def compile_grid(protocol: Protocol, max_steps: int = limits.MAX_TIME_STEPS) -> 
     value = np.zeros(total, dtype=np.float64)
     contraction = np.full(total, -1, dtype=np.int32)
     drive = empty_drive(total)
-    intensity = drive[DRIVE_INTENSITY]
-    until_fraction = drive[DRIVE_UNTIL_FRACTION]
-    until_steps = drive[DRIVE_UNTIL_STEPS]
+    intensity = drive[D_INTENSITY]
+    until_fraction = drive[D_UNTIL_FRACTION]
+    until_steps = drive[D_UNTIL_STEPS]
     starts: list[int] = []
     stops: list[int] = []
     i = 0

@@ -124,7 +124,7 @@ def test_named_fault_codes():
 
 def test_the_grid_lays_out_its_drive_rows_as_the_kernel_reads_them():
     assert layout.ND == 3
-    assert (grid.DRIVE_INTENSITY, grid.DRIVE_UNTIL_FRACTION, grid.DRIVE_UNTIL_STEPS) == (
+    assert (grid.D_INTENSITY, grid.D_UNTIL_FRACTION, grid.D_UNTIL_STEPS) == (
         layout.D_INTENSITY,
         layout.D_UNTIL_FRACTION,
         layout.D_UNTIL_STEPS,
