@@ -1,7 +1,7 @@
 """The time-stepping kernel: steps the pathway modules in order, per unit, per batch item.
 
 The arrays and their index constants are declared in :mod:`nmrun.engine.layout` (``L``).
-:func:`advance_one` runs one time step (``dt``) as named passes:
+:func:`advance_steps` runs one time step (``dt``) as named passes:
 
 1. :func:`controller_pass` - Step 1, excitation S from the previous step's torque;
 2. :func:`activation_pass` - Steps 2-3 and the fatigue cap, per unit: firing rate, pulse
@@ -19,10 +19,10 @@ The arrays and their index constants are declared in :mod:`nmrun.engine.layout` 
    :func:`record_sample_pass` on sample steps (series, per-contraction end values).
 
 Passes 1-3, 5 and the per-contraction record are compiled inline (``jit_inline``), so each
-unit loop is one loop of :func:`advance_one` and vectorises as before. Measured while
+unit loop is one loop of :func:`advance_steps` and vectorises as before. Measured while
 splitting the step (bench: 0.14 s per Young fatigue run): a pass that takes many arrays
 *and* calls another jitted function on arrays costs ~10 % when inlined, so the velocity
-factors and the sample writer are called from :func:`advance_one` itself.
+factors and the sample writer are called from :func:`advance_steps` itself.
 
 Why this module is long (some 1000 lines): it holds the loop structure only. The
 physiology of every pass is a small pure function of its pathway module
@@ -676,7 +676,7 @@ def record_sample_pass(
 # ------------------------------------------------------------------ stepping
 @jit
 def _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v):
-    """Store the per-unit state the steps hold in separate arrays (advance_one's scratch)
+    """Store the per-unit state the steps hold in separate arrays (:func:`step_scratch`)
     back into X."""
     for m in range(X.shape[2]):  # element by element: no temporary (no allocation)
         X[b, L.X_FSEE, m] = fsee_v[m]
@@ -714,37 +714,14 @@ def start_recovery(b, X, p):
 
 
 @jit
-def advance_one(
-    b,
-    k0,
-    k1,
-    dt,
-    mode_g,
-    value_g,
-    contr_g,
-    drive_g,
-    stride,
-    P,
-    G,
-    U,
-    X,
-    Z,
-    ts,
-    uo,
-    seg,
-    save_units,
-):
-    """Advance batch item ``b`` over steps [k0, k1). Returns ``STATUS_RUNNING``,
-    ``STATUS_FAULT`` (numerical fault, details in Z) or ``STATUS_STOPPED`` (task failure:
-    the run of this item has ended)."""
-    if Z[b, L.Z_STOP_STEP] >= 0.0:
-        return L.STATUS_STOPPED
+def step_scratch(b, X):
+    """The per-unit arrays :func:`advance_steps` works in for batch item ``b``, made once
+    per chunk (not per step) as separate allocations: LLVM vectorises the passes only when
+    the arrays they write are separate (as rows of one array, X, they run their scalar
+    fallback: 3.5x slower in isolation). The state they hold is copied from X here and
+    stored back into X on every exit of the steps."""
     n = X.shape[2]
-    # Scratch arrays, made once per chunk (not per step), as separate allocations: LLVM
-    # vectorises the passes only when the arrays they write are separate (as rows of one
-    # array, X, they run their scalar fallback: 3.5x slower in isolation). The state they
-    # hold is copied from X here and stored back into X on every exit of the steps.
-    scratch = (
+    return (
         np.empty(n),  # q
         np.empty(n),  # f_ac
         np.empty(n),  # the metabolic pass's new Pi, pH, 10**(pH - pK), ActLim
@@ -761,10 +738,6 @@ def advance_one(
         X[b, L.X_QSUM].copy(),
         np.empty(n),  # interpulse intervals
     )
-    return advance_steps(
-        b, k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg,
-        save_units, scratch,
-    )  # fmt: skip
 
 
 @jit_no_refcounts
@@ -789,10 +762,15 @@ def advance_steps(
     save_units,
     scratch,
 ):
-    """The steps of :func:`advance_one`, with its scratch arrays. Compiled without
-    reference counting: every array it touches is owned by its caller for the whole call,
-    and numba's counting of array references (an atomic add at each binding of an array to
-    a variable) cost ~20 % of a run in the step loop's branches."""
+    """Advance batch item ``b`` over steps [k0, k1) in the arrays of :func:`step_scratch`.
+    Returns ``STATUS_RUNNING``, ``STATUS_FAULT`` (numerical fault, details in Z) or
+    ``STATUS_STOPPED`` (task failure: the run of this item has ended).
+
+    Compiled without reference counting: every array it touches is owned by its caller
+    for the whole call, and numba's counting of array references (an atomic add at each
+    binding of an array to a variable) cost ~20 % of a run in the step loop's branches."""
+    if Z[b, L.Z_STOP_STEP] >= 0.0:
+        return L.STATUS_STOPPED
     (
         q_v,
         fac_v,
@@ -1076,9 +1054,9 @@ def advance_batch(
     nb = P.shape[0]
     status = np.zeros(nb, dtype=np.int8)
     for b in numba.prange(nb):
-        status[b] = advance_one(
+        status[b] = advance_steps(
             b, k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg,
-            save_units,
+            save_units, step_scratch(b, X),
         )  # fmt: skip
     return status
 
@@ -1091,8 +1069,8 @@ def advance_serial(
     nb = P.shape[0]
     status = np.zeros(nb, dtype=np.int8)
     for b in range(nb):
-        status[b] = advance_one(
+        status[b] = advance_steps(
             b, k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg,
-            save_units,
+            save_units, step_scratch(b, X),
         )  # fmt: skip
     return status
