@@ -253,25 +253,35 @@ def fatigue_by_contraction_pct(
     return 100.0 * peak_torque_Nm / p0, 100.0 * tti_Nms / (p0 * duration_s)
 
 
+def contraction_slices(contraction: np.ndarray) -> list[slice]:
+    """Each contraction's steps as a slice of the grid. A contraction is one run of
+    consecutive steps (:func:`nmrun.protocol.steps.flat_steps`), numbered 0, 1, ... in
+    time; -1 marks rest."""
+    if contraction.size == 0:
+        return []
+    edges = np.flatnonzero(np.diff(contraction)) + 1
+    starts = np.concatenate(([0], edges)).astype(np.int64)
+    stops = np.concatenate((edges, [contraction.size])).astype(np.int64)
+    driven = contraction[starts] >= 0
+    starts, stops = starts[driven], stops[driven]
+    if not np.array_equal(contraction[starts], np.arange(starts.size)):
+        raise ValueError("contractions must be numbered 0, 1, ... in runs of consecutive steps")
+    return [slice(int(a), int(b)) for a, b in zip(starts, stops, strict=True)]
+
+
 def same_drive_as_first(mode: np.ndarray, value: np.ndarray, contraction: np.ndarray) -> np.ndarray:
     """Per contraction: is it driven exactly like the first one (same modes and values at
     every step, same length)? Fatigue metrics compare such repeats only: the trains of a
     torque-frequency protocol, or MVC probes among submaximal contractions, are not
     repeats of one another."""
-    n = int(contraction.max()) + 1 if contraction.size and contraction.max() >= 0 else 0
-    if n == 0:
+    slices = contraction_slices(contraction)
+    if not slices:
         return np.zeros(0, dtype=bool)
-    first = contraction == 0
-    ref_mode, ref_value = mode[first], value[first]
-    out = np.zeros(n, dtype=bool)
-    for c in range(n):
-        here = contraction == c
-        out[c] = (
-            here.sum() == first.sum()
-            and np.array_equal(mode[here], ref_mode)
-            and np.array_equal(value[here], ref_value)
-        )
-    return out
+    ref_mode, ref_value = mode[slices[0]], value[slices[0]]
+    return np.array(
+        [np.array_equal(mode[s], ref_mode) and np.array_equal(value[s], ref_value) for s in slices],
+        dtype=bool,
+    )
 
 
 def lowest_after(time_s: np.ndarray, values: np.ndarray, after_s: float) -> float:
