@@ -31,6 +31,8 @@ from nmrun import BatchSimulation, Simulation, __version__, load_params, load_pr
 from nmrun.engine.reference import run_reference  # noqa: E402
 from nmrun.protocol.schema import Protocol  # noqa: E402
 
+BATCH_REPEATS = 3  # timed batches per size, up to 64 runs
+
 
 def machine() -> dict[str, object]:
     model = ""
@@ -157,20 +159,25 @@ def bench_single(repeats: int) -> dict[str, object]:
     return {"median_s": statistics.median(times), "all_s": times}
 
 
-def bench_batch(sizes: list[int]) -> list[dict[str, float]]:
+def bench_batch(sizes: list[int]) -> list[dict[str, object]]:
+    """Throughput per batch size: the median of three batches up to 64 runs, one of 256
+    (the machine's speed drifts within minutes, and one batch timed per size moved these
+    rows by up to a third between back-to-back runs)."""
     pr = load_protocol("fatigue_6x12")
     base = load_params("young")
-    out = []
+    out: list[dict[str, object]] = []
     BatchSimulation([base, base], pr).run(parallel=True)  # compile the parallel kernel
     for b in sizes:
         sets = [
             load_params("young", [f"motor_pool.peak_rate_Hz={50 + 6 * (i % 7) / 6:.4f}"])
             for i in range(b)
         ]
-        t0 = time.perf_counter()
-        BatchSimulation(sets, pr).run(parallel=b > 1)
-        wall = time.perf_counter() - t0
-        out.append({"batch": b, "wall_s": wall, "runs_per_s": b / wall})
+        rates = []
+        for _ in range(BATCH_REPEATS if b <= 64 else 1):
+            t0 = time.perf_counter()
+            BatchSimulation(sets, pr).run(parallel=b > 1)
+            rates.append(b / (time.perf_counter() - t0))
+        out.append({"batch": b, "runs_per_s": statistics.median(rates), "all_runs_per_s": rates})
     return out
 
 
@@ -457,7 +464,8 @@ def print_table(r: dict) -> None:
         rows.append(
             (
                 f"batched throughput, batch {b['batch']}, "
-                + ("one thread" if serial else "all cores"),
+                + ("one thread" if serial else "all cores")
+                + f" (median of {len(b['all_runs_per_s'])})",
                 f"{b['runs_per_s']:.2f} runs/s",
                 "" if serial else ">= 30 runs/s (issue 16)",
             )
