@@ -160,9 +160,9 @@ def bench_single(repeats: int) -> dict[str, object]:
 
 
 def bench_batch(sizes: list[int]) -> list[dict[str, object]]:
-    """Throughput per batch size: the median of three batches up to 64 runs, one of 256
-    (the machine's speed drifts within minutes, and one batch timed per size moved these
-    rows by up to a third between back-to-back runs)."""
+    """Throughput per batch size: the median of ``BATCH_REPEATS`` batches of up to 64 runs,
+    one batch of more (the machine's speed drifts within minutes, and one batch timed per
+    size moved these rows by up to a third between back-to-back runs)."""
     pr = load_protocol("fatigue_6x12")
     base = load_params("young")
     out: list[dict[str, object]] = []
