@@ -42,7 +42,7 @@ from nmrun.analysis.validation import Target, load_targets, metric_value
 from nmrun.engine.metrics import SUMMARY_KEYS
 from nmrun.errors import InputError
 from nmrun.params import paths
-from nmrun.params.loading import data_dir, dump_yaml, load_raw, resolve, validate
+from nmrun.params.loading import data_dir, dump_yaml, load_raw, resolve, validate, validate_dump
 from nmrun.params.schema import Params
 from nmrun.protocol.schema import Protocol, load_protocol
 
@@ -246,7 +246,7 @@ def draw_factors(lc: LoadedCohort) -> np.ndarray:
 class CohortEvaluator:
     """Runs each subject (a row of factors) on every protocol (picklable)."""
 
-    base: dict[str, Any]
+    base: dict[str, Any]  # Params.model_dump() of the base set (validate_dump relies on it)
     traits: tuple[tuple[str, tuple[str, ...]], ...]
     protocols: dict[str, Protocol]
     outputs: tuple[tuple[str, str], ...]
@@ -261,7 +261,7 @@ class CohortEvaluator:
         ]
         data = paths.with_values(self.base, values)
         where = self.source if index is None else f"{self.source}: subject {index}"
-        return validate(Params, data, where)
+        return validate_dump(Params, data, where)
 
     def check(self, X: np.ndarray) -> None:
         check_rows(self.make_params, X, [n for n, _p in self.traits], "factors")

@@ -40,7 +40,14 @@ from nmrun.analysis.sweep.plan import MetricIndices, Plan, SobolSettings, SpecMo
 from nmrun.analysis.validation import CheckResult, RunKey, Target, evaluate, inside_band, near
 from nmrun.errors import InputError
 from nmrun.params import paths
-from nmrun.params.loading import data_dir, dump_yaml, load_params, load_raw, validate
+from nmrun.params.loading import (
+    data_dir,
+    dump_yaml,
+    load_params,
+    load_raw,
+    validate,
+    validate_dump,
+)
 from nmrun.params.schema import Params
 from nmrun.protocol.schema import Protocol, load_protocol
 
@@ -168,7 +175,7 @@ class ChecksEvaluator:
     reproduced exactly at the shipped free values).
     """
 
-    bases: dict[str, dict[str, Any]]
+    bases: dict[str, dict[str, Any]]  # Params.model_dump() of each (validate_dump relies on it)
     factors: tuple[tuple[str, str, tuple[str, ...]], ...]  # (name, path, set names)
     tie_mtu: bool
     protocols: dict[str, Protocol]
@@ -191,7 +198,7 @@ class ChecksEvaluator:
                     mtu_at_optimum_m(m1) - mtu_at_optimum_m(m0)
                 )
             where = f"{self.source}: {key}" + ("" if index is None else f", sample {index}")
-            out[key] = validate(Params, data, where)
+            out[key] = validate_dump(Params, data, where)
         return out
 
     def check(self, X: np.ndarray) -> None:

@@ -473,13 +473,22 @@ def bool_as_number(data: Any, validated: Any) -> list[str] | None:
     return None
 
 
+def validate_dump(model: type[M], data: Mapping[str, Any], source: str | Path) -> M:
+    """``model`` from the dump of a validated model with numbers set at some paths (a sweep
+    sample, a cohort subject, an uncertainty draw). Every boolean in such data was one of
+    the validated model's, so none can have become a number: :func:`validate`'s walk for
+    booleans (about half of a sample's validation) is left out. Errors as in
+    :func:`validate` (the range of a value set out of bounds)."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise InputError(format_validation(source, exc, model)) from None
+
+
 def validate(model: type[M], data: Mapping[str, Any], source: str | Path) -> M:
     """``model`` from ``data``; a boolean where a number belongs is an error (pydantic
     would read ``true`` as 1)."""
-    try:
-        out = model.model_validate(data)
-    except ValidationError as exc:
-        raise InputError(format_validation(source, exc, model)) from None
+    out = validate_dump(model, data, source)
     loc = bool_as_number(data, out)
     if loc is not None:
         raise InputError(

@@ -199,3 +199,36 @@ def test_protocol_booleans_and_duplicates(tmp_path):
     )
     with pytest.raises(InputError, match="duplicate key"):
         load_protocol(str(path))
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "configs").glob("*.yaml")))
+def test_a_validated_sets_dump_has_no_boolean_that_could_become_a_number(name):
+    """What ``validate_dump`` (sweep samples, cohort subjects, uncertainty draws) relies on
+    to leave out ``validate``'s walk for booleans: in the dump of a validated set, with
+    numbers set at any numeric leaves, no boolean stands where the model keeps a number."""
+    from nmrun.params import paths
+    from nmrun.params.loading import bool_as_number, validate_dump
+    from nmrun.params.schema import Params
+
+    p = load_params(name)
+    dump = p.model_dump()
+    numeric = [k for k, v in paths.flatten(p) if isinstance(v, float)]
+    moved = paths.with_values(dump, [(k, float(paths.get(dump, k))) for k in numeric])
+    for data in (dump, moved):
+        q = validate_dump(Params, data, "sample")
+        assert bool_as_number(data, q) is None
+    assert validate_dump(Params, dump, "sample") == p
+
+
+def test_validate_dump_names_the_sample_the_field_and_the_range():
+    from nmrun.params import paths
+    from nmrun.params.loading import validate_dump
+    from nmrun.params.schema import Params
+
+    dump = load_params("young").model_dump()
+    bad = paths.with_values(dump, [("muscle.fmax_total_N", -5.0)])
+    with pytest.raises(InputError) as exc:
+        validate_dump(Params, bad, "sweep.yaml: sample 7")
+    msg = str(exc.value)
+    assert msg.startswith("sweep.yaml: sample 7: muscle.fmax_total_N") and "\n" not in msg, msg
+    assert "-5" in msg and ">" in msg, msg

@@ -16,7 +16,7 @@ import numpy as np
 
 from nmrun.errors import InputError
 from nmrun.params import paths
-from nmrun.params.loading import validate
+from nmrun.params.loading import validate_dump
 from nmrun.params.schema import Params
 from nmrun.protocol.schema import Protocol
 
@@ -86,7 +86,8 @@ class ModelEvaluator:
     A batch is one :class:`nmrun.BatchSimulation` call (:func:`run_batch`).
     """
 
-    base: dict[str, Any]  # Params.model_dump() of the base set (with spec `set:`)
+    # Params.model_dump() of the base set (with spec `set:`): validate_dump relies on it
+    base: dict[str, Any]
     paths: tuple[str, ...]
     protocol: Protocol
     metrics: tuple[str, ...]
@@ -98,7 +99,7 @@ class ModelEvaluator:
             self.base, [(p, float(v)) for p, v in zip(self.paths, row, strict=True)]
         )
         where = self.source if index is None else f"{self.source}: sample {index}"
-        return validate(Params, data, where)
+        return validate_dump(Params, data, where)
 
     def check(self, X: np.ndarray) -> None:
         """Validate every sample's parameter set (raises InputError before any run)."""
