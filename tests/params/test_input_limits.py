@@ -12,7 +12,17 @@ import pytest
 
 from nmrun import limits
 from nmrun.errors import InputError
-from nmrun.params.loading import load_params, load_raw, load_yaml_text, parse_set, resolve
+from nmrun.params import paths
+from nmrun.params.loading import (
+    bool_as_number,
+    load_params,
+    load_raw,
+    load_yaml_text,
+    parse_set,
+    resolve,
+    validate_dump,
+)
+from nmrun.params.schema import Params
 from nmrun.protocol.schema import load_protocol
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -206,10 +216,6 @@ def test_a_validated_sets_dump_has_no_boolean_that_could_become_a_number(name):
     """What ``validate_dump`` (sweep samples, cohort subjects, uncertainty draws) relies on
     to leave out ``validate``'s walk for booleans: in the dump of a validated set, with
     numbers set at any numeric leaves, no boolean stands where the model keeps a number."""
-    from nmrun.params import paths
-    from nmrun.params.loading import bool_as_number, validate_dump
-    from nmrun.params.schema import Params
-
     p = load_params(name)
     dump = p.model_dump()
     numeric = [k for k, v in paths.flatten(p) if isinstance(v, float)]
@@ -217,14 +223,10 @@ def test_a_validated_sets_dump_has_no_boolean_that_could_become_a_number(name):
     for data in (dump, moved):
         q = validate_dump(Params, data, "sample")
         assert bool_as_number(data, q) is None
-    assert validate_dump(Params, dump, "sample") == p
+        assert q == p
 
 
 def test_validate_dump_names_the_sample_the_field_and_the_range():
-    from nmrun.params import paths
-    from nmrun.params.loading import validate_dump
-    from nmrun.params.schema import Params
-
     dump = load_params("young").model_dump()
     bad = paths.with_values(dump, [("muscle.fmax_total_N", -5.0)])
     with pytest.raises(InputError) as exc:
