@@ -169,8 +169,7 @@ def bench_batch(sizes: list[int]) -> list[dict[str, object]]:
     BatchSimulation([base, base], pr).run(parallel=True)  # compile the parallel kernel
     for b in sizes:
         sets = [
-            load_params("young", [f"motor_pool.peak_rate_Hz={50 + 6 * (i % 7) / 6:.4f}"])
-            for i in range(b)
+            load_params("young", [f"motor_pool.peak_rate_Hz={50 + (i % 7):.4f}"]) for i in range(b)
         ]
         rates = []
         for _ in range(BATCH_REPEATS if b <= 64 else 1):
