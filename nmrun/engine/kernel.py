@@ -86,19 +86,23 @@ from nmrun.model.muscle import (
     G_L_MT,
     G_L_SLACK,
     G_LCE_OPT,
+    G_LCE_REST,
     G_Q_MIN,
     G_S_PEN,
     ce_step_vector,
+    unit_tendon_force_N,
     velocity_activation_factors,
 )
 
 # Quiescence: a unit at activation q_min whose CE moves by no more than this in one step
-# rests at its equilibrium, and its CE step is skipped until it is activated again. At
-# rest the CE still creeps towards equilibrium (by < 1e-9 m per step, geometric, so by
-# < ~1e-6 m in all); skipping it changes the resting force by < ~4e-4 N per unit. In the
-# Young fatigue protocol the units settle ~2 s into each 12 s rest: the run is ~16 %
-# faster, the validate table unchanged to within 4e-3 points (docs/performance.md).
-SETTLE_TOL_M = 1e-9
+# has settled: it is put at the resting equilibrium its CE creeps towards (put_at_rest)
+# and its CE step is skipped until it is activated again. The creep is geometric, so
+# putting the unit there once it moves < 1e-7 m per step (0.1 mm/s) only ends it early,
+# and a rest ends at the resting force exactly. Against 1e-9 without putting units at
+# rest (nmrun 0.1 to 0.5): units settle ~0.7 s after a contraction instead of ~3 s, a
+# fatigue_6x12 run is ~10 % faster, its torque within 0.014 % of MVC, and every validate
+# check within 2e-6 TTI points and 0.013 tracking-error points (docs/performance.md).
+SETTLE_TOL_M = 1e-7
 
 
 # ------------------------------------------------------------------ per-unit helpers
@@ -451,6 +455,18 @@ def muscle_pass(
         settled_v[m] = 1.0 if rests else 0.0
         n_bad += 0 if (lce_new > 0.0 and lce_new < np.inf) else 1
     return n_bad
+
+
+@jit_inline
+def put_at_rest(m_lo, m_hi, lce_rest, g, lce_v, fsee_v, ksee_v):
+    """Units ``[m_lo, m_hi)`` have just settled (:func:`hot_units`): each is put at the
+    resting equilibrium its CE was creeping towards (``lce_rest``, the same for every
+    unit), so that skipping its step does not freeze it short of it. A unit already there
+    is left untouched (a run that starts at rest keeps its first torque exactly)."""
+    for m in range(m_lo, m_hi):
+        if lce_v[m] != lce_rest:
+            lce_v[m] = lce_rest
+            fsee_v[m] = unit_tendon_force_N(lce_rest, ksee_v[m], g)
 
 
 @jit_inline
@@ -809,6 +825,7 @@ def advance_steps(
     lce_opt, c0, fiso_min = g[G_LCE_OPT], g[G_C0], g[G_FISO_MIN]
     s_pen, l_mt, l_slack = g[G_S_PEN], g[G_L_MT], g[G_L_SLACK]
     ecc_asym, ecc_slope = g[G_ECC_ASYM], g[G_ECC_SLOPE]
+    lce_rest = g[G_LCE_REST]
     n_hot = n
     # the drive of the previous step's activation pass (none yet in this chunk): while it
     # stays the same, so do the firing rates and intervals (ipi_v, in steps)
@@ -920,7 +937,10 @@ def advance_steps(
             prev_mode, prev_drive, prev_val, prev_m0 = mode, drive_e, val, m0
         # 3. muscle
         velocity_activation_factors(q_v, fac_v, fac_form, fac_coef)
+        n_prev = n_hot
         n_hot = hot_units(q_v, settled_v, q_min, n_hot)
+        if n_hot < n_prev:
+            put_at_rest(n_hot, n_prev, lce_rest, g, lce_v, fsee_v, ksee_v)
         n_bad = muscle_pass(
             n_hot,
             q_v,

@@ -33,7 +33,7 @@ from nmrun.model.controller import predicted_max_torque_Nm
 from nmrun.model.fatigue import activation_limit
 from nmrun.model.joint import joint_torque_Nm
 from nmrun.model.metabolism import h2po4_mM, ph_power
-from nmrun.model.muscle import equilibrium_lce_m, geometry, unit_tendon_force_N
+from nmrun.model.muscle import G_LCE_REST, geometry, unit_tendon_force_N
 from nmrun.params.schema import Params
 from nmrun.params.units import UnitTable, derive_units
 from nmrun.protocol.grid import Grid, compile_grid
@@ -111,12 +111,11 @@ def pack_units(p: Params, u: UnitTable, dt_s: float) -> np.ndarray:
 
 
 def initial_state(p: Params, u: UnitTable, g: tuple[float, ...], ksee: np.ndarray) -> np.ndarray:
-    """Resting state: act 0, CE at its isometric equilibrium at q_min, metabolites at rest."""
+    """Resting state: act 0, CE at its isometric equilibrium at q_min (the geometry's
+    resting length, the same for every unit), metabolites at rest."""
     n = u.fmax_N.size
     x = L.UNIT_STATE.initial(width=n)
-    q0 = p.muscle.activation_min
-    # every unit has the same normalised mechanics (ksee scales with fmax): solve once
-    lce0 = equilibrium_lce_m(float(u.fmax_N[0]), float(ksee[0]), q0, g)
+    lce0 = g[G_LCE_REST]
     x[L.X_LCE] = lce0
     x[L.X_FSEE] = [unit_tendon_force_N(lce0, k, g) for k in ksee]
     x[L.X_PI] = p.metabolism.pi_rest_mM

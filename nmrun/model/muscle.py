@@ -67,14 +67,21 @@ GEOMETRY = SlotSpace(
         ),
         Slot("ECC_SLOPE", "1", "muscle.eccentric_slope_factor", lambda m: m.eccentric_slope_factor),
         Slot("Q_MIN", "1", "muscle.activation_min", lambda m: m.activation_min),
+        # last: computed from the slots above (resting_lce_m)
+        Slot(
+            "LCE_REST",
+            "m",
+            "CE length at rest: the isometric equilibrium at q_min (eq. 14-19)",
+            lambda m: resting_lce_m(m),
+        ),
     ),
 )
 (
     G_LCE_OPT, G_C0, G_FISO_MIN, G_S_PEN, G_L_MT, G_L_SLACK,
-    G_FAC_FORM, G_FAC_COEF, G_ECC_ASYM, G_ECC_SLOPE, G_Q_MIN,
+    G_FAC_FORM, G_FAC_COEF, G_ECC_ASYM, G_ECC_SLOPE, G_Q_MIN, G_LCE_REST,
 ) = bind(
     GEOMETRY, "LCE_OPT", "C0", "FISO_MIN", "S_PEN", "L_MT", "L_SLACK",
-    "FAC_FORM", "FAC_COEF", "ECC_ASYM", "ECC_SLOPE", "Q_MIN",
+    "FAC_FORM", "FAC_COEF", "ECC_ASYM", "ECC_SLOPE", "Q_MIN", "LCE_REST",
 )  # fmt: skip
 NG = len(GEOMETRY)
 
@@ -82,6 +89,18 @@ NG = len(GEOMETRY)
 def geometry(m: MuscleParams) -> tuple[float, ...]:
     """Shared muscle constants as a float tuple for the kernel (order of ``GEOMETRY``)."""
     return tuple(float(v) for v in GEOMETRY.pack(m))
+
+
+def resting_lce_m(m: MuscleParams) -> float:
+    """The CE length of every unit at rest (activation q_min, isometric): the units' state
+    at t = 0, and where the kernel puts a unit that has settled in a rest.
+
+    It is the same for every unit: ksee scales with fmax (:func:`see_stiffness_N_per_m2`),
+    so the balance of SEE and CE forces, divided by fmax, does not depend on the unit.
+    """
+    g = tuple(float(s.value(m)) for s in GEOMETRY.slots[:G_LCE_REST])  # type: ignore[misc]
+    ksee_per_fmax = see_stiffness_N_per_m2(1.0, m.tendon_slack_m, m.tendon_strain_at_fmax)
+    return equilibrium_lce_m(1.0, float(ksee_per_fmax), m.activation_min, g)
 
 
 def see_stiffness_N_per_m2(fmax_N: np.ndarray, tendon_slack_m: float, strain: float) -> np.ndarray:

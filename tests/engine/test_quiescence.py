@@ -7,6 +7,11 @@ from conftest import short_protocol
 
 from nmrun import Simulation, load_params
 from nmrun.engine import kernel
+from nmrun.engine import layout as L
+from nmrun.engine.layout import PackContext, pack_units
+from nmrun.engine.simulation import initial_state
+from nmrun.model.muscle import G_LCE_REST, geometry
+from nmrun.params.units import derive_units
 
 
 def test_rest_only_run_keeps_the_resting_torque_exactly():
@@ -29,10 +34,11 @@ def test_relaxed_units_settle_and_return_to_the_resting_force():
     rest0 = t[0]
     # 8 s after the contraction every unit is settled: the torque is constant ...
     assert np.all(t[-50:] == t[-1])
-    # ... and within 1e-5 of MVC (47 N m) of the resting torque it started from (the CE
-    # stops creeping towards equilibrium once it moves < SETTLE_TOL_M per step)
+    # ... and within 1e-5 of MVC (47 N m) of the resting torque it started from: exactly
+    # that torque, as each unit is put at its resting equilibrium once it moves less than
+    # SETTLE_TOL_M per step (put_at_rest)
     assert abs(t[-1] - rest0) < 1e-5 * 47.46
-    assert kernel.SETTLE_TOL_M <= 1e-9
+    assert t[-1] == rest0
 
 
 def test_recruitment_wakes_settled_units():
@@ -148,3 +154,25 @@ def test_a_rest_where_nothing_moves_steps_as_the_full_step_does():
         np.testing.assert_array_equal(values, every_step.contractions[name], err_msg=name)
     late_rest = every_step["torque_Nm"][6000:10000]
     assert np.all(late_rest == late_rest[-1])  # the muscle was frozen there
+
+
+def test_put_at_rest_moves_the_units_that_just_settled_to_their_resting_force():
+    p = load_params("young")
+    u = derive_units(p)
+    g = np.array(geometry(p.muscle))
+    ksee = pack_units(PackContext(p, u, 0.001))[L.U_KSEE]
+    rest = initial_state(p, u, tuple(g), ksee)  # every unit at its resting equilibrium
+    lce_rest = g[G_LCE_REST]
+    n = u.fmax_N.size
+    lce = rest[L.X_LCE].copy()
+    lce[[3, 5, 40]] += [2e-5, -1e-5, 3e-5]  # still creeping back after a contraction
+    fsee = np.full(n, -1.0)  # a mark: which forces put_at_rest writes
+    kernel.put_at_rest(4, 41, lce_rest, g, lce, fsee, ksee)
+    moved = np.zeros(n, dtype=bool)
+    moved[[5, 40]] = True
+    # units 5 and 40 are at rest, with the resting force of a run's first step ...
+    assert np.all(lce[4:41] == lce_rest)
+    np.testing.assert_array_equal(fsee[moved], rest[L.X_FSEE][moved])
+    # ... unit 3 (below the range) still creeps, and units already at rest are untouched
+    assert lce[3] == lce_rest + 2e-5
+    assert np.all(fsee[~moved] == -1.0)

@@ -47,6 +47,7 @@ from nmrun.model.motor_pool import (
 )
 from nmrun.model.muscle import (
     FAC_FORMS,
+    G_LCE_REST,
     ce_step,
     cos_pennation,
     equilibrium_lce_m,
@@ -54,6 +55,7 @@ from nmrun.model.muscle import (
     force_length_c0,
     geometry,
     hill_velocity_norm,
+    resting_lce_m,
     see_force_N,
     see_stiffness_N_per_m2,
     velocity_activation_factor,
@@ -390,6 +392,23 @@ class TestMuscle:
         x = lce / m.lce_opt_m
         fiso = max(1.0 - ((x - 1.0) / m.fl_width) ** 2, m.fiso_min)
         assert abs(fce - fmax * q * fiso) < 1e-9 * fmax
+
+    @pytest.mark.parametrize("name", ["young", "old"])
+    def test_resting_length_is_every_units_equilibrium_at_q_min(self, name):
+        # ksee scales with fmax, so the smallest and the largest unit rest at the same
+        # length: the geometry's LCE_REST, from which each run starts
+        p = load_params(name)
+        u = derive_units(p)
+        mu = p.muscle
+        g = geometry(mu)
+        ksee = see_stiffness_N_per_m2(u.fmax_N, mu.tendon_slack_m, mu.tendon_strain_at_fmax)
+        rest = resting_lce_m(mu)
+        assert g[G_LCE_REST] == rest
+        for m in (0, -1):
+            each = equilibrium_lce_m(float(u.fmax_N[m]), float(ksee[m]), mu.activation_min, g)
+            assert each == pytest.approx(rest, rel=1e-14)
+        # at rest the CE is shorter than at full activation's equilibrium: it is not pulled
+        assert rest > equilibrium_lce_m(float(u.fmax_N[0]), float(ksee[0]), 1.0, g)
 
     def test_equilibrium_at_full_activation_near_lce_opt(self, young_muscle):
         # young.yaml: mtu_length_m was chosen so lce = lce_opt at full activation
