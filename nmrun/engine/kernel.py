@@ -98,8 +98,8 @@ from nmrun.model.muscle import (
 # has settled: it is put at the resting equilibrium its CE creeps towards (put_at_rest)
 # and its CE step is skipped until it is activated again. The creep is geometric, so
 # putting the unit there once it moves < 1e-7 m per step (0.1 mm/s) only ends it early,
-# and a rest ends at the resting force exactly. Against 1e-9 without putting units at
-# rest (nmrun 0.1 to 0.5): units settle ~0.7 s after a contraction instead of ~3 s, a
+# and a rest ends at the resting force exactly. Against the earlier rule (1e-9, a unit
+# frozen where it settled): units settle ~0.7 s after a contraction instead of ~3 s, a
 # fatigue_6x12 run is ~10 % faster, its torque within 0.014 % of MVC, and every validate
 # check within 2e-6 TTI points and 0.013 tracking-error points (docs/performance.md).
 SETTLE_TOL_M = 1e-7
