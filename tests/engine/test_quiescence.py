@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from conftest import short_protocol
 
-from nmrun import Simulation, load_params
+from nmrun import BatchSimulation, Simulation, load_params
 from nmrun.engine import kernel
 from nmrun.engine import layout as L
 from nmrun.engine.layout import PackContext, pack_units
@@ -176,3 +176,25 @@ def test_put_at_rest_moves_the_units_that_just_settled_to_their_resting_force():
     # ... unit 3 (below the range) still creeps, and units already at rest are untouched
     assert lce[3] == lce_rest + 2e-5
     assert np.all(fsee[~moved] == -1.0)
+
+
+def test_results_do_not_depend_on_where_the_kernel_calls_are_cut():
+    # each kernel call (a chunk of steps) starts with every unit hot again and lets
+    # hot_units and put_at_rest find the settled ones: cutting the run into 50 ms chunks
+    # must give the same numbers as one chunk for the whole run
+    pr = short_protocol(
+        [
+            {"rest": {"duration_s": 0.3}},
+            {"target": {"duration_s": 1.0, "level": 110}},
+            {"rest": {"duration_s": 2.0}},
+            {"target": {"duration_s": 0.5, "level": 40}},
+            {"rest": {"duration_s": 1.5}},
+        ],
+        period_s=0.01,
+    )
+    p = load_params("young")
+    whole = BatchSimulation([p], pr).run(parallel=False, chunk_s=60.0)[0]
+    cut = BatchSimulation([p], pr).run(parallel=False, chunk_s=0.05)[0]
+    for name in whole.series:
+        np.testing.assert_array_equal(whole[name], cut[name], err_msg=name)
+    np.testing.assert_equal(whole.summary, cut.summary)  # NaN (no task failure) == NaN
