@@ -61,7 +61,8 @@ from nmrun.model.muscle import (
     velocity_activation_factor,
 )
 from nmrun.params.loading import load_params
-from nmrun.params.units import derive_units
+from nmrun.params.schema import Params
+from nmrun.params.units import UnitTable, derive_units
 
 DT = 0.001  # s, the seed's 1 ms step
 
@@ -260,13 +261,18 @@ class TestActivation:
 # --------------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def young_muscle():
-    p = load_params("young")
+def muscle_of(name: str) -> tuple[Params, UnitTable, tuple[float, ...], np.ndarray]:
+    """A shipped set, its unit table, its muscle geometry and its units' SEE stiffness."""
+    p = load_params(name)
     u = derive_units(p)
     g = geometry(p.muscle)
     ksee = see_stiffness_N_per_m2(u.fmax_N, p.muscle.tendon_slack_m, p.muscle.tendon_strain_at_fmax)
     return p, u, g, ksee
+
+
+@pytest.fixture(scope="module")
+def young_muscle():
+    return muscle_of("young")
 
 
 class TestMuscle:
@@ -397,17 +403,15 @@ class TestMuscle:
     def test_resting_length_is_every_units_equilibrium_at_q_min(self, name):
         # ksee scales with fmax, so the smallest and the largest unit rest at the same
         # length: the geometry's LCE_REST, from which each run starts
-        p = load_params(name)
-        u = derive_units(p)
+        p, u, g, ksee = muscle_of(name)
         mu = p.muscle
-        g = geometry(mu)
-        ksee = see_stiffness_N_per_m2(u.fmax_N, mu.tendon_slack_m, mu.tendon_strain_at_fmax)
         rest = resting_lce_m(mu)
         assert g[G_LCE_REST] == rest
         for m in (0, -1):
             each = equilibrium_lce_m(float(u.fmax_N[m]), float(ksee[m]), mu.activation_min, g)
             assert each == pytest.approx(rest, rel=1e-14)
-        # at rest the CE is shorter than at full activation's equilibrium: it is not pulled
+        # at rest the CE is longer than at full activation's equilibrium, where the active
+        # fibres shorten against the tendon
         assert rest > equilibrium_lce_m(float(u.fmax_N[0]), float(ksee[0]), 1.0, g)
 
     def test_equilibrium_at_full_activation_near_lce_opt(self, young_muscle):
