@@ -19,6 +19,7 @@ import math
 import os
 import re
 import shlex
+import shutil
 import signal
 import sys
 import threading
@@ -277,6 +278,21 @@ def command_line() -> str:
     return "nmrun " + " ".join(shlex.quote(a) for a in sys.argv[1:])
 
 
+def terminal_width() -> int | None:
+    """The width output is fitted to: COLUMNS, else the terminal's; None (no limit) when
+    stdout is not a terminal and COLUMNS is not set, so a pipe or a file gets whole lines."""
+    if os.environ.get("COLUMNS") or sys.stdout.isatty():
+        return shutil.get_terminal_size().columns
+    return None
+
+
+def cut(text: str, width: int | None) -> str:
+    """``text`` cut to ``width`` characters, the last of them "…" (None: as it is)."""
+    if width is None or len(text) <= width:
+        return text
+    return text[: max(width - 1, 0)] + "…"
+
+
 def console(*, markup: bool = True, piped_width: int | None = None) -> Any:
     """A rich console on stdout that prints text as given (no highlighting, no soft wrap).
 
@@ -286,7 +302,7 @@ def console(*, markup: bool = True, piped_width: int | None = None) -> Any:
     from rich.console import Console
 
     width = None
-    if piped_width is not None and not (sys.stdout.isatty() or os.environ.get("COLUMNS")):
+    if piped_width is not None and terminal_width() is None:
         width = piped_width
     return Console(width=width, highlight=False, markup=markup, soft_wrap=False)
 

@@ -9,7 +9,7 @@ from typing import Annotated, Any
 
 import typer
 
-from nmrun.cli.common import JsonOpt, console, fail, jsonable, table
+from nmrun.cli.common import JsonOpt, console, cut, fail, jsonable, table, terminal_width
 from nmrun.errors import InputError
 
 params_app = typer.Typer(
@@ -31,6 +31,49 @@ def format_value(v: Any) -> str:
     if isinstance(v, float):
         return repr(v)
     return str(v)
+
+
+GAP = "  "  # between columns
+INDENT = "    "  # a source on a line of its own
+MIN_WIDTHS = {"value": 7, "unit": 7, "file": 10}  # characters
+MIN_SOURCE_CHARS = 40  # less room than this puts each source on a line of its own
+
+
+def aligned(cells: Sequence[str], widths: Sequence[int]) -> str:
+    """Cells padded to their column widths; the second (the value) right-aligned."""
+    return GAP.join(
+        c.rjust(w) if i == 1 else c.ljust(w)
+        for i, (c, w) in enumerate(zip(cells, widths, strict=False))
+    )
+
+
+def parameter_lines(
+    heads: Sequence[str], cells: Sequence[Sequence[str]], width: int | None
+) -> tuple[list[str], list[str]]:
+    """The header and body lines of ``params show``'s table.
+
+    ``heads`` and each row of ``cells``: path, value, unit, [file,] source. One line per
+    parameter while its source has ``MIN_SOURCE_CHARS`` of room, the source cut to
+    ``width`` with "…" (``width`` None, a pipe: whole lines). A narrower terminal gets
+    path, value and unit on one line and the file and source, indented and cut, on the
+    next: the sources are still there to read (``--json`` has them in full).
+    """
+    fixed = heads[:-1]
+    widths = [
+        max(len(h), MIN_WIDTHS.get(h, 0), *(len(c[i]) for c in cells)) for i, h in enumerate(fixed)
+    ]
+    room = None if width is None else width - sum(widths) - len(GAP) * len(widths)
+    if room is None or room >= MIN_SOURCE_CHARS:
+
+        def lines(c: Sequence[str]) -> list[str]:
+            return [(aligned(c[:-1], widths) + GAP + cut(c[-1], room)).rstrip()]
+    else:
+
+        def lines(c: Sequence[str]) -> list[str]:
+            note = ": ".join(x for x in c[3:] if x)
+            return [aligned(c[:3], widths).rstrip(), *([cut(INDENT + note, width)] if note else [])]
+
+    return lines(heads), [ln for c in cells for ln in lines(c)]
 
 
 def _load_params_or_fail(name: str, sets: Sequence[str] = ()) -> tuple[Any, Path]:
@@ -109,36 +152,26 @@ def params_show(
             payload["derived"] = extra
         typer.echo(json.dumps(jsonable(payload)))
         return
-    con = console()
     files = " -> ".join(c.name for c in chain)
-    pw = max(len(k) for k, _ in flat)
-    cols: list[Any] = [("path", "left", pw), ("value", "right", 7), ("unit", "left", 7)]
-    if len(chain) > 1 or sets:
-        cols.append(("file", "left", 10))
-    cols.append(("source", "left"))
-    t = table(f"parameter set {p.name} ({files}): {p.description}", cols)
-    # one line per parameter: a source longer than the terminal is cut ("…"; --json has it all)
-    shown = [r for r in rows if r["path"] != "description"]
-    fixed = [pw, max(7, *(len(format_value(r["value"])) for r in shown)), 7]
-    if len(chain) > 1 or sets:
-        fixed.append(max(10, *(len(r["file"]) for r in shown)))
-    room = con.width - sum(fixed) - 2 * len(fixed) - 1
-    if room >= 40:  # else (a narrow terminal) the sources wrap
-        src = t.columns[-1]
-        src.no_wrap, src.overflow, src.max_width = True, "ellipsis", room
-    for col, w in zip(t.columns, fixed, strict=False):
-        col.min_width = w
-    for r in rows:
-        if r["path"] == "description":
-            continue
-        cells = [r["path"], format_value(r["value"]), r["unit"]]
-        if len(chain) > 1 or sets:
-            cells.append(r["file"])
-        cells.append(r["source"])
-        t.add_row(*cells)
-    con.print(t)
+    with_file = len(chain) > 1 or bool(sets)
+    heads = ["path", "value", "unit", *(["file"] if with_file else []), "source"]
+    cells = [
+        [
+            r["path"],
+            format_value(r["value"]),
+            r["unit"],
+            *([r["file"]] if with_file else []),
+            r["source"],
+        ]
+        for r in rows
+        if r["path"] != "description"
+    ]
+    header, body = parameter_lines(heads, cells, terminal_width())
+    typer.echo(typer.style(f"parameter set {p.name} ({files}): {p.description}", bold=True))
+    typer.echo(typer.style("\n".join(header), bold=True))
+    typer.echo("\n".join(body))
     if extra is not None:
-        _print_derived(con, p.name, extra)
+        _print_derived(console(), p.name, extra)
 
 
 def _print_derived(con: Any, name: str, extra: dict[str, Any]) -> None:

@@ -169,3 +169,70 @@ def test_params_schema_is_json_schema():
 def test_params_show_unknown_exit_2():
     err = one_line_error(invoke("params", "show", "nonexistent"))
     assert "shipped" in err
+
+
+def show_at(width: str | None, name: str = "young") -> list[str]:
+    """``params show`` at COLUMNS=width (None: stdout piped, COLUMNS unset)."""
+    from typer.testing import CliRunner
+
+    from nmrun.cli.app import app
+
+    res = CliRunner(env={"COLUMNS": width}).invoke(app, ["params", "show", name])
+    assert res.exit_code == 0, res.output
+    return res.stdout.splitlines()
+
+
+@pytest.mark.parametrize("name", ["young", "old"])
+def test_params_show_piped_prints_whole_lines(name):
+    """A pipe or a file gets one line per parameter with its whole source (for grep)."""
+    lines = show_at(None, name)
+    rows = params_json("show", name)["parameters"]
+    shown = [r for r in rows if r["path"] != "description"]
+    assert len(lines) == 2 + len(shown)  # the title, the header
+    for r, line in zip(shown, lines[2:], strict=True):
+        assert line.startswith(r["path"] + " ") or line == r["path"], line
+        assert line.endswith(r["source"]), (line, r["source"])
+
+
+@pytest.mark.parametrize("name", ["young", "old"])
+def test_params_show_in_80_columns_puts_each_source_below_its_parameter(name):
+    """A terminal too narrow for a source column (80 columns: the paths and values take
+    77) gets the path, value and unit on a line, and the file and source, indented and cut
+    to the width, on the next; nothing but the title is wider than the terminal."""
+    lines = show_at("80", name)
+    shown = [r for r in params_json("show", name)["parameters"] if r["path"] != "description"]
+    assert all(len(ln) <= 80 for ln in lines[1:]), max(lines[1:], key=len)
+    body = iter(lines[3:])  # the title, two header lines
+    for r in shown:
+        first = next(body)
+        assert (
+            first.split()
+            == [r["path"], json.dumps(r["value"]).strip('"'), r["unit"]][: len(first.split())]
+        ), first
+        note = ": ".join(x for x in (r["file"] if name == "old" else "", r["source"]) if x)
+        if note:
+            second = next(body)
+            assert second.startswith("    ")
+            text = second[4:]
+            assert text == note or (text.endswith("…") and note.startswith(text[:-1])), second
+    assert next(body, None) is None
+
+
+def test_parameter_lines_one_line_while_the_source_has_room():
+    from nmrun.cli.params import MIN_SOURCE_CHARS, parameter_lines
+
+    heads = ["path", "value", "unit", "source"]
+    cells = [["a.b", "1.5", "Hz", "Callahan 2012 App. D"], ["a.long_name", "10", "", ""]]
+    fixed = len("a.long_name") + 7 + 7 + 3 * 2  # value and unit are at least 7 wide
+    header, body = parameter_lines(heads, cells, fixed + MIN_SOURCE_CHARS)
+    # columns 11, 7 (values right-aligned) and 7 wide, two spaces apart
+    head = "path" + " " * 11 + "value" + " " * 2 + "unit"
+    row = "a.b" + " " * 14 + "1.5" + " " * 2 + "Hz"
+    assert header == [head + " " * 5 + "source"]
+    assert body == [row + " " * 7 + "Callahan 2012 App. D", "a.long_name" + " " * 7 + "10"]
+    _, body = parameter_lines(heads, [["a", "1", "", "x" * 100]], fixed + MIN_SOURCE_CHARS)
+    assert body[0].endswith("x" * (MIN_SOURCE_CHARS - 1) + "…")
+    assert len(body[0]) == fixed + MIN_SOURCE_CHARS
+    header, body = parameter_lines(heads, cells, fixed + MIN_SOURCE_CHARS - 1)
+    assert header == [head, "    source"]
+    assert body == [row, "    Callahan 2012 App. D", "a.long_name" + " " * 7 + "10"]
