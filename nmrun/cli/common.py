@@ -7,7 +7,8 @@ Imports only typer and the standard library at module level (rich on use), so th
 bad input (:class:`~nmrun.errors.InputError`, a full disk, input nested too deeply) is
 one ``error:`` line and exit 2, a numerical fault exit 3, Ctrl-C exit 130 and SIGTERM /
 SIGHUP 128 + the signal (both after the command's own clean-up ran: SIGTERM and SIGHUP
-are raised as :class:`Terminated`, a ``KeyboardInterrupt``). Anything else is a bug in
+are raised as :class:`Terminated`, a ``KeyboardInterrupt``), and stdout closed by its
+reader (``nmrun ... | head``) 141, as SIGPIPE would, with nothing printed. Anything else is a bug in
 nmrun: one line that says so, names the exception and where it was raised, exit 70
 (``NMRUN_DEBUG=1`` shows the traceback instead).
 """
@@ -66,6 +67,7 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on 
 _CONTROL = re.compile("[\x00-\x1f\x7f-\x9f]")
 #: exit code of an unexpected exception (a bug): EX_SOFTWARE of sysexits.h
 EXIT_BUG = 70
+EXIT_STDOUT_CLOSED = 128 + signal.SIGPIPE  # the reader of stdout went away, quietly
 
 
 def one_line(message: object) -> str:
@@ -149,6 +151,27 @@ def _where(exc: BaseException) -> str:
     return f" [{name}:{f.lineno} in {f.name}]"
 
 
+def _stdout_closed() -> bool:
+    """Whether stdout's reader went away (``nmrun ... | head``): the write end of a pipe
+    polls as an error then. If so, stdout is pointed at the null device, so that the
+    interpreter's last flush at exit finds nothing to complain of."""
+    import select
+
+    try:
+        fd = sys.stdout.fileno()
+        poll = select.poll()
+        poll.register(fd, select.POLLOUT)
+        events = poll.poll(0)
+    except (OSError, ValueError):  # no file descriptor (a test's runner), or no poll
+        return False
+    if not any(ev & (select.POLLERR | select.POLLHUP) for _, ev in events):
+        return False
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+    return True
+
+
 def guarded(fn: Callable[..., Any]) -> Callable[..., Any]:
     """``fn`` (a command) with its exceptions turned into one-line errors and exit codes
     (module doc)."""
@@ -175,6 +198,8 @@ def guarded(fn: Callable[..., Any]) -> Callable[..., Any]:
         except MemoryError:
             fail("out of memory: the input asks for more than this machine has")
         except Exception as exc:
+            if isinstance(exc, BrokenPipeError) and _stdout_closed():
+                raise typer.Exit(EXIT_STDOUT_CLOSED) from None
             fault = _numerical_fault()
             if fault is not None and isinstance(exc, fault):
                 fail(str(exc), code=3)
@@ -304,7 +329,15 @@ def console(*, markup: bool = True, piped_width: int | None = None) -> Any:
     width = None
     if piped_width is not None and terminal_width() is None:
         width = piped_width
-    return Console(width=width, highlight=False, markup=markup, soft_wrap=False)
+
+    class QuietOnClosedStdout(Console):
+        def on_broken_pipe(self) -> None:  # rich exits 1 there; nmrun as SIGPIPE would
+            try:
+                super().on_broken_pipe()
+            except SystemExit:
+                raise SystemExit(EXIT_STDOUT_CLOSED) from None
+
+    return QuietOnClosedStdout(width=width, highlight=False, markup=markup, soft_wrap=False)
 
 
 def escape(text: str) -> str:

@@ -1,7 +1,8 @@
 """Every command ends with its exit code and at most one ``error:`` line (issue 13, classes 5,
-6 and 8): bad input exit 2, a numerical fault exit 3, Ctrl-C 130, SIGTERM 143, a bug 70
-with a line that says so, never a traceback. The property test samples in-bounds
-parameter sets: each ``nmrun simulate`` runs, or stops cleanly naming the cause."""
+6 and 8): bad input exit 2, a numerical fault exit 3, Ctrl-C 130, SIGTERM 143, stdout
+closed by its reader 141 (quietly), a bug 70 with a line that says so, never a traceback.
+The property test samples in-bounds parameter sets: each ``nmrun simulate`` runs, or
+stops cleanly naming the cause."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+import typer
 from cli_helpers import invoke, one_line_error
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -211,3 +213,38 @@ def test_sigterm_during_a_write_leaves_no_temporary_and_exits_143(work):
     assert proc.returncode == 128 + signal.SIGTERM and "Traceback" not in err
     assert err.strip().splitlines()[-1] == "error: terminated by SIGTERM"
     assert list(d.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "args",
+    [("params", "show", "young"), ("params", "schema"), ("protocols", "list")],
+    ids=["plain lines", "json", "rich table"],
+)
+def test_stdout_closed_by_its_reader_exits_141_quietly(args):
+    """``nmrun ... | head``: the reader is gone before the first write (the pipe's read end
+    is closed before the command starts); exit as SIGPIPE would, with nothing on stderr."""
+    import os
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "nmrun", *args],
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=60,
+        )
+    finally:
+        os.close(write_end)
+    assert (proc.returncode, proc.stderr) == (128 + signal.SIGPIPE, "")
+
+
+def test_a_broken_pipe_that_is_not_stdout_is_an_error():
+    @guarded
+    def command() -> None:
+        raise BrokenPipeError(32, "Broken pipe")
+
+    with pytest.raises(typer.Exit) as exc:
+        command()
+    assert exc.value.exit_code == 2
