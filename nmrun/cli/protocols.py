@@ -130,7 +130,7 @@ def protocols_list(as_json: JsonOpt = False) -> None:
     t = table(
         f"shipped protocols ({data_dir('protocols')})",
         [
-            ("name", "left"),
+            ("name", "left", max(len(r["name"]) for r in rows)),  # whole: a name to type
             ("duration s", "right"),
             ("contractions", "right"),
             ("description", "left"),
