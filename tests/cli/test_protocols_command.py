@@ -29,6 +29,17 @@ def test_protocols_list():
     assert "144" in line and " 6 " in line and "Six 12 s MVCs" in line
 
 
+def test_protocols_list_in_80_columns_prints_every_name_whole():
+    from typer.testing import CliRunner
+
+    from nmrun.cli.app import app
+
+    res = CliRunner(env={"COLUMNS": "80"}).invoke(app, ["protocols", "list"])
+    assert res.exit_code == 0, res.output
+    firsts = {ln.split()[0] for ln in res.stdout.splitlines() if ln and not ln.startswith(" ")}
+    assert {p.stem for p in data_dir("protocols").glob("*.yaml")} <= firsts
+
+
 def test_protocols_show_table_and_preview(tmp_path):
     res = invoke("protocols", "show", "fatigue_6x12")
     assert res.exit_code == 0, res.output
