@@ -23,9 +23,13 @@ import hashlib
 import importlib.abc
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numba
+from numba.core.caching import FunctionCache
+from numba.core.runtime import rtsys
 
 _PKG = Path(__file__).resolve().parent
 
@@ -106,13 +110,66 @@ def prefer_512_bit_vectors() -> bool:
 
 prefer_512_bit_vectors()
 
+# The numba versions whose cache loading nmrun has checked can skip the registries
+# (_QuickLoadCache): the whole test suite, and results bit-identical to a normal load
+# (tests/engine/test_cache_loads.py). Any other version loads as numba does.
+QUICK_LOAD_NUMBA = ((0, 68),)
+
+
+def _numba_version() -> tuple[int, int]:
+    major, minor = numba.__version__.split(".")[:2]
+    return int(major), int(minor)
+
+
+QUICK_LOADS = _numba_version() in QUICK_LOAD_NUMBA
+
+
+class _QuickLoadCache(FunctionCache):
+    """numba's function cache, loading a cached function without numba's lowering registries.
+
+    Before every load numba refreshes its CPU target "to ensure it is initialized": the first
+    refresh imports and registers numba's implementation of every Python builtin and numpy
+    function (some 60 modules, ~0.25-0.45 s here; the largest share of a command's start-up
+    after numba's import), which only compiling uses. A cached function is machine code
+    that needs numba's runtime (NRT) and nothing else, so a load initialises the runtime
+    only. On a miss numba compiles next; the registries are installed first then, with
+    scipy.linalg hidden (:func:`initialise_numba_without_blas`).
+    """
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        rtsys.initialize(target_context)
+        loaded = None  # also where the guard swallows an I/O error, as numba's load does
+        with self._guard_against_spurious_io_errors():
+            loaded = self._load_overload(sig, target_context)
+        if loaded is None:
+            initialise_numba_without_blas()
+        return loaded
+
+
+def quick_loads(decorator: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """``decorator`` (a caching ``numba.njit``) with its dispatchers' cache a
+    :class:`_QuickLoadCache`, where this numba is one of ``QUICK_LOAD_NUMBA``."""
+    if not QUICK_LOADS:
+        return decorator
+
+    def decorate(fn: Any) -> Any:
+        dispatcher = decorator(fn)
+        if type(getattr(dispatcher, "_cache", None)) is FunctionCache:
+            dispatcher._cache.__class__ = _QuickLoadCache
+        return dispatcher
+
+    return decorate
+
+
 FASTMATH = {"contract"}
-jit = numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH)
+jit = quick_loads(numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH))
 # For small branch-free per-unit functions in the kernel's hot loop: inlined at numba's IR
 # level, so LLVM sees one loop body and can vectorise it across units (AVX).
-jit_inline = numba.njit(
-    cache=True, nogil=True, error_model="numpy", inline="always", fastmath=FASTMATH
+jit_inline = quick_loads(
+    numba.njit(cache=True, nogil=True, error_model="numpy", inline="always", fastmath=FASTMATH)
 )
+# For the batch kernel: items in parallel (prange) on numba's threads.
+jit_parallel = quick_loads(numba.njit(cache=True, parallel=True, nogil=True, error_model="numpy"))
 
 
 def _without_refcounts() -> dict[str, bool]:
@@ -130,13 +187,15 @@ def _without_refcounts() -> dict[str, bool]:
 # step (~20 % of a run, counted and timed). Compiled without the runtime, the function
 # has none; the numba functions it calls inherit the setting when compiled for it, so they
 # must not allocate either (numba refuses to compile them if they do).
-jit_no_refcounts = numba.njit(
-    cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH, **_without_refcounts()
+jit_no_refcounts = quick_loads(
+    numba.njit(
+        cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH, **_without_refcounts()
+    )
 )
 # For sums over units (the tendon force): reassociation lets LLVM add
 # in SIMD lanes; the result differs from a serial sum only in the last bits.
-jit_reassoc = numba.njit(
-    cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH | {"reassoc"}
+jit_reassoc = quick_loads(
+    numba.njit(cache=True, nogil=True, error_model="numpy", fastmath=FASTMATH | {"reassoc"})
 )
 
 
@@ -153,7 +212,9 @@ class _HiddenModules(importlib.abc.MetaPathFinder):
 
 
 def initialise_numba_without_blas() -> None:
-    """Initialise numba's CPU target with scipy.linalg hidden (the command line calls this).
+    """Initialise numba's CPU target with scipy.linalg hidden: before numba compiles a
+    function of nmrun's (:class:`_QuickLoadCache`), or, where this numba's loads are not
+    quick, before the first load (:func:`nmrun.engine.load_engine`).
 
     The first time numba compiles or loads any function it checks for BLAS by importing
     scipy.linalg, which pulls in scipy's array-API layer, numpy.f2py, numpy.testing and

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 
 def load_engine(simulation: bool = True, initialise: bool = True) -> None:
-    """Import numba and (with ``simulation``) the engine, and (with ``initialise``)
-    initialise numba's CPU target, with the cyclic garbage collector paused.
+    """Import numba and (with ``simulation``) the engine, and (with ``initialise``, where
+    this numba's cache loads are not quick: ``nmrun._jit.QUICK_LOADS``) initialise numba's
+    CPU target, with the cyclic garbage collector paused.
 
     These imports create some million objects; the collector, triggered by the
     allocations, traverses all of them again and again (measured: numba's import, its
@@ -22,9 +23,9 @@ def load_engine(simulation: bool = True, initialise: bool = True) -> None:
 
     gc.disable()
     try:
-        from nmrun._jit import initialise_numba_without_blas
+        from nmrun._jit import QUICK_LOADS, initialise_numba_without_blas
 
-        if initialise:
+        if initialise and not QUICK_LOADS:  # else the first load or compile initialises
             initialise_numba_without_blas()
         if simulation:
             import nmrun.engine.simulation  # noqa: F401  (the kernels' dispatchers, schemas)

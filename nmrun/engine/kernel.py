@@ -42,7 +42,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from nmrun._jit import jit, jit_inline, jit_no_refcounts, jit_reassoc
+from nmrun._jit import jit, jit_inline, jit_no_refcounts, jit_parallel, jit_reassoc
 from nmrun.engine import layout as L
 from nmrun.engine.modes import (
     MODE_EXCITATION,
@@ -1066,7 +1066,7 @@ def write_initial_sample(b, P, U, X, Z, ts, uo, save_units, target, ft):
     )
 
 
-@numba.njit(cache=True, parallel=True, nogil=True, error_model="numpy")
+@jit_parallel
 def advance_batch(
     k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
 ):
