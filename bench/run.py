@@ -184,11 +184,23 @@ PRINT_HWM = """
 hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0]
 print(int(hwm.split()[1]))
 """
-# The resident memory of numba itself, as nmrun's command line sets it up (scipy.linalg hidden
-# while numba initialises its CPU target): the floor under any numba-based simulate.
+# The floor under any numba-based simulate: numba imported and its runtime (NRT) initialised,
+# as a load of nmrun's cached kernels does it (nmrun._jit._QuickLoadCache), with the
+# collector paused as the command line loads numba (nmrun.engine.load_engine).
 NUMBA_FLOOR = """
+import gc
+gc.disable()
+import numpy, numba
+from numba.core.registry import cpu_target
+from numba.core.runtime import rtsys
+rtsys.initialize(cpu_target.target_context)
+"""
+# What numba itself does before every cache load, and nmrun skips: its CPU target refreshed
+# (every lowering registry imported and installed; scipy.linalg hidden, as nmrun does when
+# it compiles).
+NUMBA_REFRESHED = """
 import gc, importlib.abc, sys
-gc.disable()  # as the command line loads numba (nmrun.engine.load_engine)
+gc.disable()
 import numpy, numba
 class Hide(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
@@ -222,6 +234,8 @@ def bench_memory() -> dict[str, float]:
     typer_wall = min(child(TYPER_FLOOR)[0] for _ in range(3))
     numba_wall, out = min(child(NUMBA_FLOOR + PRINT_HWM) for _ in range(3))
     numba_floor = int(out.split()[-1]) / 1024.0
+    refreshed_wall, out = min(child(NUMBA_REFRESHED + PRINT_HWM) for _ in range(3))
+    refreshed_rss = int(out.split()[-1]) / 1024.0
     numpy_wall, out = min(child("import numpy\n" + PRINT_HWM) for _ in range(3))
     numpy_floor = int(out.split()[-1]) / 1024.0
     with tempfile.TemporaryDirectory() as d:
@@ -253,6 +267,8 @@ def bench_memory() -> dict[str, float]:
         "python_numpy_numba_rss_MB": numba_floor,
         "python_numpy_wall_s": numpy_wall,
         "python_numpy_numba_wall_s": numba_wall,
+        "numba_refreshed_wall_s": refreshed_wall,
+        "numba_refreshed_rss_MB": refreshed_rss,
         "typer_app_wall_s": typer_wall,
     }
 
@@ -492,8 +508,13 @@ def print_table(r: dict) -> None:
         ("nmrun params show young wall", f"{mem['cli_params_show_wall_s']:.2f} s", "<= 0.3 s"),
         ("nmrun protocols list wall", f"{mem['cli_protocols_list_wall_s']:.2f} s", "<= 0.3 s"),
         (
-            "  floor: python + numpy, python + numpy + numba initialised (best of 3)",
+            "  floor: python + numpy; + numba, its runtime initialised (best of 3)",
             f"{mem['python_numpy_wall_s']:.2f} / {mem['python_numpy_numba_wall_s']:.2f} s",
+            "",
+        ),
+        (
+            "  numba's CPU target refreshed instead (numba's own load; nmrun skips it)",
+            f"{mem['numba_refreshed_wall_s']:.2f} s, {mem['numba_refreshed_rss_MB']:.0f} MB",
             "",
         ),
         (
@@ -504,7 +525,7 @@ def print_table(r: dict) -> None:
         ("peak RSS, nmrun --version (imports only)", f"{mem['cli_version_rss_MB']:.0f} MB", ""),
         ("  of which python + numpy", f"{mem['python_numpy_rss_MB']:.0f} MB", ""),
         (
-            "  python + numpy + numba, initialised (floor)",
+            "  python + numpy + numba, its runtime initialised (floor)",
             f"{mem['python_numpy_numba_rss_MB']:.0f} MB",
             "",
         ),
