@@ -158,8 +158,9 @@ def test_version_and_cite(tmp_path):
 
 
 def test_simulate_process_does_not_load_scipy_linalg(tmp_path):
-    """The command line initialises numba with scipy.linalg hidden (its BLAS check costs
-    ~17 MB); the run still works and scipy.linalg still imports afterwards."""
+    """numba's BLAS check imports scipy.linalg (~17 MB): the cached kernels load without
+    numba's registries, which make that check, and a compile installs them with
+    scipy.linalg hidden; the run works and scipy.linalg still imports afterwards."""
     code = (
         "import runpy, sys\n"
         "sys.argv = ['nmrun', 'simulate', '-q', '--protocol', 'h1_step_5s', '--out', 'a.h5']\n"
