@@ -67,7 +67,8 @@ JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on 
 _CONTROL = re.compile("[\x00-\x1f\x7f-\x9f]")
 #: exit code of an unexpected exception (a bug): EX_SOFTWARE of sysexits.h
 EXIT_BUG = 70
-EXIT_STDOUT_CLOSED = 128 + signal.SIGPIPE  # the reader of stdout went away, quietly
+#: exit code when the reader of stdout went away: as SIGPIPE (13 where there is none)
+EXIT_STDOUT_CLOSED = 128 + getattr(signal, "SIGPIPE", 13)
 
 
 def one_line(message: object) -> str:
@@ -162,8 +163,8 @@ def _stdout_closed() -> bool:
         poll = select.poll()
         poll.register(fd, select.POLLOUT)
         events = poll.poll(0)
-    except (OSError, ValueError):  # no file descriptor (a test's runner), or no poll
-        return False
+    except (OSError, ValueError, AttributeError):  # no file descriptor (a test's runner),
+        return False  # or no poll (Windows)
     if not any(ev & (select.POLLERR | select.POLLHUP) for _, ev in events):
         return False
     devnull = os.open(os.devnull, os.O_WRONLY)

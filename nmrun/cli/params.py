@@ -63,15 +63,13 @@ def parameter_lines(
         max(len(h), MIN_WIDTHS.get(h, 0), *(len(c[i]) for c in cells)) for i, h in enumerate(fixed)
     ]
     room = None if width is None else width - sum(widths) - len(GAP) * len(widths)
-    if room is None or room >= MIN_SOURCE_CHARS:
+    one_line = room is None or room >= MIN_SOURCE_CHARS
 
-        def lines(c: Sequence[str]) -> list[str]:
+    def lines(c: Sequence[str]) -> list[str]:
+        if one_line:
             return [(aligned(c[:-1], widths) + GAP + cut(c[-1], room)).rstrip()]
-    else:
-
-        def lines(c: Sequence[str]) -> list[str]:
-            note = ": ".join(x for x in c[3:] if x)
-            return [aligned(c[:3], widths).rstrip(), *([cut(INDENT + note, width)] if note else [])]
+        note = ": ".join(x for x in c[3:] if x)  # [file: ]source
+        return [aligned(c[:3], widths).rstrip(), *([cut(INDENT + note, width)] if note else [])]
 
     return lines(heads), [ln for c in cells for ln in lines(c)]
 
