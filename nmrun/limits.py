@@ -84,10 +84,11 @@ def short(value: Any, limit: int = MAX_ECHO_CHARS) -> str:
         if len(value) + 2 <= limit:
             return repr(value)
         return f"{value[: max(limit - 30, 8)]!r}... ({len(value)} characters)"
-    text = _REPR.repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    return clip(_REPR.repr(value), limit)
 
 
-def clip(text: str, limit: int = MAX_ECHO_CHARS) -> str:
-    """``text`` cut to ``limit`` characters (``...`` marks the cut)."""
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+def clip(text: str, limit: int | None = MAX_ECHO_CHARS, mark: str = "...") -> str:
+    """``text`` cut to ``limit`` characters, ``mark`` marking the cut (None: as it is)."""
+    if limit is None or len(text) <= limit:
+        return text
+    return text[: max(limit - len(mark), 0)] + mark

@@ -312,13 +312,6 @@ def terminal_width() -> int | None:
     return None
 
 
-def cut(text: str, width: int | None) -> str:
-    """``text`` cut to ``width`` characters, the last of them "…" (None: as it is)."""
-    if width is None or len(text) <= width:
-        return text
-    return text[: max(width - 1, 0)] + "…"
-
-
 def console(*, markup: bool = True, piped_width: int | None = None) -> Any:
     """A rich console on stdout that prints text as given (no highlighting, no soft wrap).
 

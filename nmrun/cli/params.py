@@ -9,8 +9,9 @@ from typing import Annotated, Any
 
 import typer
 
-from nmrun.cli.common import JsonOpt, console, cut, fail, jsonable, table, terminal_width
+from nmrun.cli.common import JsonOpt, console, fail, jsonable, table, terminal_width
 from nmrun.errors import InputError
+from nmrun.limits import clip
 
 params_app = typer.Typer(
     help="Inspect parameter sets: show (with sources and units), diff, schema.",
@@ -35,6 +36,7 @@ def format_value(v: Any) -> str:
 
 GAP = "  "  # between columns
 INDENT = "    "  # a source on a line of its own
+ELLIPSIS = "…"  # marks a source cut at the terminal's edge (as rich marks a cut cell)
 MIN_WIDTHS = {"value": 7, "unit": 7, "file": 10}  # characters
 MIN_SOURCE_CHARS = 40  # less room than this puts each source on a line of its own
 
@@ -67,9 +69,10 @@ def parameter_lines(
 
     def lines(c: Sequence[str]) -> list[str]:
         if one_line:
-            return [(aligned(c[:-1], widths) + GAP + cut(c[-1], room)).rstrip()]
+            return [(aligned(c[:-1], widths) + GAP + clip(c[-1], room, ELLIPSIS)).rstrip()]
         note = ": ".join(x for x in c[3:] if x)  # [file: ]source
-        return [aligned(c[:3], widths).rstrip(), *([cut(INDENT + note, width)] if note else [])]
+        below = [clip(INDENT + note, width, ELLIPSIS)] if note else []
+        return [aligned(c[:3], widths).rstrip(), *below]
 
     return lines(heads), [ln for c in cells for ln in lines(c)]
 
