@@ -312,6 +312,26 @@ def terminal_width() -> int | None:
     return None
 
 
+GAP = "  "  # between the columns of a plain table
+INDENT = "    "  # a last column printed below its row's other columns
+
+
+def column_widths(
+    heads: Sequence[str], cells: Sequence[Sequence[str]], minimum: dict[str, int] | None = None
+) -> list[int]:
+    """Each column's width: its longest cell or header (or ``minimum[header]``)."""
+    least = minimum or {}
+    return [max(len(h), least.get(h, 0), *(len(c[i]) for c in cells)) for i, h in enumerate(heads)]
+
+
+def aligned(cells: Sequence[str], widths: Sequence[int], right: frozenset[int]) -> str:
+    """Cells padded to their column widths, those at the indices ``right`` right-aligned."""
+    return GAP.join(
+        c.rjust(w) if i in right else c.ljust(w)
+        for i, (c, w) in enumerate(zip(cells, widths, strict=False))
+    )
+
+
 def console(*, markup: bool = True, piped_width: int | None = None) -> Any:
     """A rich console on stdout that prints text as given (no highlighting, no soft wrap).
 

@@ -9,7 +9,18 @@ from typing import Annotated, Any
 
 import typer
 
-from nmrun.cli.common import JsonOpt, console, fail, jsonable, table, terminal_width
+from nmrun.cli.common import (
+    GAP,
+    INDENT,
+    JsonOpt,
+    aligned,
+    column_widths,
+    console,
+    fail,
+    jsonable,
+    table,
+    terminal_width,
+)
 from nmrun.errors import InputError
 from nmrun.limits import clip
 
@@ -34,19 +45,10 @@ def format_value(v: Any) -> str:
     return str(v)
 
 
-GAP = "  "  # between columns
-INDENT = "    "  # a source on a line of its own
 ELLIPSIS = "…"  # marks a source cut at the terminal's edge (as rich marks a cut cell)
 MIN_WIDTHS = {"value": 7, "unit": 7, "file": 10}  # characters
 MIN_SOURCE_CHARS = 40  # less room than this puts each source on a line of its own
-
-
-def aligned(cells: Sequence[str], widths: Sequence[int]) -> str:
-    """Cells padded to their column widths; the second (the value) right-aligned."""
-    return GAP.join(
-        c.rjust(w) if i == 1 else c.ljust(w)
-        for i, (c, w) in enumerate(zip(cells, widths, strict=False))
-    )
+RIGHT = frozenset({1})  # the value column is right-aligned
 
 
 def parameter_lines(
@@ -60,19 +62,16 @@ def parameter_lines(
     path, value and unit on one line and the file and source, indented and cut, on the
     next: the sources are still there to read (``--json`` has them in full).
     """
-    fixed = heads[:-1]
-    widths = [
-        max(len(h), MIN_WIDTHS.get(h, 0), *(len(c[i]) for c in cells)) for i, h in enumerate(fixed)
-    ]
+    widths = column_widths(heads[:-1], cells, MIN_WIDTHS)
     room = None if width is None else width - sum(widths) - len(GAP) * len(widths)
     one_line = room is None or room >= MIN_SOURCE_CHARS
 
     def lines(c: Sequence[str]) -> list[str]:
         if one_line:
-            return [(aligned(c[:-1], widths) + GAP + clip(c[-1], room, ELLIPSIS)).rstrip()]
+            return [(aligned(c[:-1], widths, RIGHT) + GAP + clip(c[-1], room, ELLIPSIS)).rstrip()]
         note = ": ".join(x for x in c[3:] if x)  # [file: ]source
         below = [clip(INDENT + note, width, ELLIPSIS)] if note else []
-        return [aligned(c[:3], widths).rstrip(), *below]
+        return [aligned(c[:3], widths, RIGHT).rstrip(), *below]
 
     return lines(heads), [ln for c in cells for ln in lines(c)]
 

@@ -3,13 +3,25 @@
 from __future__ import annotations
 
 import json
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
-from nmrun.cli.common import ForceOpt, JsonOpt, console, fail, table
+from nmrun.cli.common import (
+    GAP,
+    INDENT,
+    ForceOpt,
+    JsonOpt,
+    aligned,
+    column_widths,
+    console,
+    fail,
+    table,
+    terminal_width,
+)
 from nmrun.errors import InputError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -94,6 +106,36 @@ def ascii_preview(steps: Sequence[FlatStep], width: int = 60, height: int = 8) -
     return lines
 
 
+MIN_DESCRIPTION_CHARS = 30  # less room than this puts each description below its row
+RIGHT = frozenset({1, 2})  # duration and contractions are right-aligned
+
+
+def listing_lines(
+    heads: Sequence[str], cells: Sequence[Sequence[str]], width: int | None
+) -> tuple[list[str], list[str]]:
+    """The header and body lines of ``protocols list``: name, duration and count, then the
+    description wrapped in the room left (``width`` None, a pipe: one whole line each).
+
+    Names are never cut or wrapped (they are what one types). With less than
+    ``MIN_DESCRIPTION_CHARS`` of room a description goes on the lines below its row,
+    indented.
+    """
+    widths = column_widths(heads[:-1], cells)
+    lead = sum(widths) + len(GAP) * len(widths)
+
+    def lines(c: Sequence[str]) -> list[str]:
+        first = aligned(c[:-1], widths, RIGHT)
+        if width is None:
+            return [(first + GAP + c[-1]).rstrip()]
+        if width - lead >= MIN_DESCRIPTION_CHARS:
+            parts = textwrap.wrap(c[-1], width - lead) or [""]
+            return [(first + GAP + parts[0]).rstrip(), *(" " * lead + p for p in parts[1:])]
+        below = textwrap.wrap(c[-1], max(width - len(INDENT), 1))
+        return [first.rstrip(), *(INDENT + p for p in below)]
+
+    return lines(heads), [ln for c in cells for ln in lines(c)]
+
+
 def _protocol_or_fail(name: str) -> tuple[Any, Path]:
     from nmrun.params.loading import resolve
     from nmrun.protocol.schema import load_protocol
@@ -127,18 +169,15 @@ def protocols_list(as_json: JsonOpt = False) -> None:
     if as_json:
         typer.echo(json.dumps(rows))
         return
-    t = table(
-        f"shipped protocols ({data_dir('protocols')})",
-        [
-            ("name", "left", max(len(r["name"]) for r in rows)),  # whole: a name to type
-            ("duration s", "right"),
-            ("contractions", "right"),
-            ("description", "left"),
-        ],
-    )
-    for r in rows:
-        t.add_row(r["name"], f"{r['duration_s']:g}", str(r["n_contractions"]), r["description"])
-    console().print(t)
+    heads = ["name", "duration s", "contractions", "description"]
+    cells = [
+        [r["name"], f"{r['duration_s']:g}", str(r["n_contractions"]), r["description"]]
+        for r in rows
+    ]
+    header, body = listing_lines(heads, cells, terminal_width())
+    typer.echo(typer.style(f"shipped protocols ({data_dir('protocols')})", bold=True))
+    typer.echo(typer.style("\n".join(header), bold=True))
+    typer.echo("\n".join(body))
 
 
 @protocols_app.command("show")

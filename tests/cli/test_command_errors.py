@@ -217,8 +217,13 @@ def test_sigterm_during_a_write_leaves_no_temporary_and_exits_143(work):
 
 @pytest.mark.parametrize(
     "args",
-    [("params", "show", "young"), ("params", "schema"), ("protocols", "list")],
-    ids=["plain lines", "json", "rich table"],
+    [
+        ("params", "show", "young"),
+        ("params", "schema"),
+        ("protocols", "list"),
+        ("protocols", "show", "fatigue_6x12"),
+    ],
+    ids=["plain lines", "json", "plain list", "rich table"],
 )
 def test_stdout_closed_by_its_reader_exits_141_quietly(args):
     """``nmrun ... | head``: the reader is gone before the first write (the pipe's read end

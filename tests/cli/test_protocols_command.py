@@ -8,7 +8,7 @@ import pytest
 from cli_helpers import invoke, one_line_error
 from matplotlib.image import imread
 
-from nmrun.cli.protocols import ascii_preview
+from nmrun.cli.protocols import ascii_preview, listing_lines
 from nmrun.params.loading import data_dir
 from nmrun.protocol.schema import Protocol, load_protocol
 from nmrun.protocol.steps import flat_steps
@@ -38,6 +38,41 @@ def test_protocols_list_in_80_columns_prints_every_name_whole():
     assert res.exit_code == 0, res.output
     firsts = {ln.split()[0] for ln in res.stdout.splitlines() if ln and not ln.startswith(" ")}
     assert {p.stem for p in data_dir("protocols").glob("*.yaml")} <= firsts
+
+
+def test_protocols_list_layouts():
+    """Wide: one line a protocol; narrow: the description wrapped below, indented; piped
+    (no width): whole lines. Names whole in all three, no line past the width."""
+    heads = ["name", "duration s", "contractions", "description"]
+    cells = [
+        ["a_long_protocol_name", "144", "6", "Six 12 s MVCs, 12 s rest after each, 144 s"],
+        ["b", "2.4", "2", "A twitch, then a doublet"],
+    ]
+    header, body = listing_lines(heads, cells, 120)
+    assert header == ["name                  duration s  contractions  description"]
+    assert body[0] == (
+        "a_long_protocol_name         144             6  Six 12 s MVCs, 12 s rest after each, 144 s"
+    )
+    assert len(body) == 2
+    header, body = listing_lines(heads, cells, 60)  # 48 columns before the description
+    assert header == ["name                  duration s  contractions", "    description"]
+    assert body[:3] == [
+        "a_long_protocol_name         144             6",
+        "    Six 12 s MVCs, 12 s rest after each, 144 s",
+        "b                            2.4             2",
+    ]
+    assert all(len(ln) <= 60 for ln in body)
+    header, body = listing_lines(heads, cells, 40)  # the description wraps at 36
+    assert body[1:3] == ["    Six 12 s MVCs, 12 s rest after each,", "    144 s"]
+    assert max(len(ln) for ln in body if ln.startswith("    ")) == 40  # names stay whole
+    assert listing_lines(heads, cells, None)[1][1] == (
+        "b                            2.4             2  A twitch, then a doublet"
+    )
+    wrapped = listing_lines(heads, cells, 48 + 30)[1]  # room for 30: beside, wrapped
+    assert wrapped[:2] == [
+        "a_long_protocol_name         144             6  Six 12 s MVCs, 12 s rest after",
+        " " * 48 + "each, 144 s",
+    ]
 
 
 def test_protocols_show_table_and_preview(tmp_path):
