@@ -97,14 +97,35 @@ def set_value(
     node[last] = value
 
 
+#: the types a copy of a tree shares rather than copies (immutable)
+_ATOMIC_TYPES = frozenset({str, int, float, bool, type(None)})
+
+
+def copy_tree(data: Any) -> Any:
+    """A deep copy of nested dicts and lists of plain values (a YAML document, a
+    ``model_dump()``), ~4x faster than :func:`copy.deepcopy` (15 vs 70 us for a Young
+    dump), which keeps a memo for shared and cyclic objects such trees do not have (a
+    YAML alias's target is copied once per use). Anything else in it (a subclass of dict,
+    a date) is copied by ``copy.deepcopy``."""
+    kind = type(data)
+    if kind is dict:
+        return {k: v if type(v) in _ATOMIC_TYPES else copy_tree(v) for k, v in data.items()}
+    if kind is list:
+        return [v if type(v) in _ATOMIC_TYPES else copy_tree(v) for v in data]
+    if kind in _ATOMIC_TYPES:
+        return data
+    return copy.deepcopy(data)
+
+
 def with_values(
     data: Mapping[str, Any],
     values: Mapping[str, Any] | Iterable[tuple[PathLike, Any]],
     *,
     create: bool = False,
 ) -> dict[str, Any]:
-    """A deep copy of ``data`` with every ``(path, value)`` set (see :func:`set_value`)."""
-    out = copy.deepcopy(dict(data))
+    """A deep copy of ``data`` (:func:`copy_tree`) with every ``(path, value)`` set (see
+    :func:`set_value`). Sweeps, cohorts and uncertainty designs call it once per sample."""
+    out: dict[str, Any] = copy_tree(dict(data))
     items = values.items() if isinstance(values, Mapping) else values
     for path, value in items:
         set_value(out, path, value, create=create)

@@ -46,6 +46,25 @@ def test_set_and_with_values(young):
     assert raw == {"a": {"c": 2}}
 
 
+def test_copy_tree_is_a_deep_copy(young):
+    import datetime
+    from collections import OrderedDict
+
+    dump = young.model_dump()
+    copied = paths.copy_tree(dump)
+    assert copied == dump
+    assert copied["metabolism"] is not dump["metabolism"]
+    copied["metabolism"]["drive"]["curve"]["c1"] = -1.0
+    assert dump["metabolism"]["drive"]["curve"]["c1"] != -1.0
+    shared = [1.0, {"x": 2}]
+    raw = {"a": shared, "b": shared, "when": datetime.date(2012, 1, 1), "o": OrderedDict(k=[1])}
+    out = paths.copy_tree(raw)
+    assert out == raw and out["a"] is not shared and out["a"][1] is not shared[1]
+    assert type(out["o"]) is OrderedDict and out["o"]["k"] is not raw["o"]["k"]
+    out["a"][1]["x"] = 3
+    assert shared[1]["x"] == 2 and out["b"][1]["x"] == 2  # an alias's target, copied per use
+
+
 def test_flatten_lists_every_leaf_in_schema_order(young):
     flat = paths.flatten(young)
     keys = [k for k, _ in flat]
