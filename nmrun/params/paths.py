@@ -125,7 +125,7 @@ def with_values(
 ) -> dict[str, Any]:
     """A deep copy of ``data`` (:func:`copy_tree`) with every ``(path, value)`` set (see
     :func:`set_value`). Sweeps, cohorts and uncertainty designs call it once per sample."""
-    out: dict[str, Any] = copy_tree(dict(data))
+    out: dict[str, Any] = copy_tree(data if type(data) is dict else dict(data))
     items = values.items() if isinstance(values, Mapping) else values
     for path, value in items:
         set_value(out, path, value, create=create)
