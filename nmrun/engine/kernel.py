@@ -692,8 +692,8 @@ def record_sample_pass(
 # ------------------------------------------------------------------ stepping
 @jit
 def _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v):
-    """Store the per-unit state the steps hold in separate arrays (:func:`step_scratch`)
-    back into X."""
+    """Store the per-unit state the steps hold in separate arrays (a scratch set,
+    :func:`new_scratch`) back into X."""
     for m in range(X.shape[2]):  # element by element: no temporary (no allocation)
         X[b, L.X_FSEE, m] = fsee_v[m]
         X[b, L.X_SETTLED, m] = settled_v[m]
@@ -729,14 +729,15 @@ def start_recovery(b, X, p):
         X[b, L.X_REC_AMP, m], X[b, L.X_REC_RATE, m] = recovery_coefficients(X[b, L.X_PI, m], p)
 
 
+N_SCRATCH = 15  # arrays in a scratch set (new_scratch)
+
+
 @jit
-def step_scratch(b, X):
-    """The per-unit arrays :func:`advance_steps` works in for batch item ``b``, made once
-    per chunk (not per step) as separate allocations: LLVM vectorises the passes only when
-    the arrays they write are separate (as rows of one array, X, they run their scalar
-    fallback: 3.5x slower in isolation). The state they hold is copied from X here and
-    stored back into X on every exit of the steps."""
-    n = X.shape[2]
+def new_scratch(n):
+    """A scratch set for ``n`` units: the per-unit arrays :func:`advance_steps` works in,
+    ``N_SCRATCH`` separate allocations (LLVM vectorises the passes only when the arrays
+    they write are separate: as rows of one array, X, they run their scalar fallback,
+    3.5x slower in isolation). Made once per chunk, not per step."""
     return (
         np.empty(n),  # q
         np.empty(n),  # f_ac
@@ -744,16 +745,40 @@ def step_scratch(b, X):
         np.empty(n),
         np.empty(n),
         np.empty(n),
-        X[b, L.X_FSEE].copy(),  # persist: a settled unit keeps its force
-        X[b, L.X_SETTLED].copy(),
-        X[b, L.X_RECRUITED].copy(),
-        X[b, L.X_COUNTER].copy(),
-        X[b, L.X_FR].copy(),
-        X[b, L.X_ACT].copy(),
-        X[b, L.X_GACT].copy(),
-        X[b, L.X_QSUM].copy(),
+        np.empty(n),  # persisted (load_scratch): SEE force, a settled unit keeps its force
+        np.empty(n),  # settled
+        np.empty(n),  # recruited
+        np.empty(n),  # interpulse counter
+        np.empty(n),  # firing rate
+        np.empty(n),  # activation
+        np.empty(n),  # glycolytic activation
+        np.empty(n),  # pulse sum
         np.empty(n),  # interpulse intervals
     )
+
+
+@jit
+def load_scratch(b, X, scratch):
+    """Batch item ``b``'s persisted unit state, copied from X into ``scratch`` element by
+    element (no allocation); :func:`advance_steps` stores it back into X on every exit."""
+    (_q, _fac, _pi, _ph, _y, _lim, fsee_v, settled_v, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v,
+     _ipi) = scratch  # fmt: skip
+    for m in range(X.shape[2]):
+        fsee_v[m] = X[b, L.X_FSEE, m]
+        settled_v[m] = X[b, L.X_SETTLED, m]
+        rec_v[m] = X[b, L.X_RECRUITED, m]
+        cnt_v[m] = X[b, L.X_COUNTER, m]
+        fr_v[m] = X[b, L.X_FR, m]
+        act_v[m] = X[b, L.X_ACT, m]
+        gact_v[m] = X[b, L.X_GACT, m]
+        qsum_v[m] = X[b, L.X_QSUM, m]
+    return scratch
+
+
+@jit
+def step_scratch(b, X):
+    """A new scratch set holding batch item ``b``'s state (a thread of the batch kernel)."""
+    return load_scratch(b, X, new_scratch(X.shape[2]))
 
 
 @jit_no_refcounts
@@ -778,7 +803,7 @@ def advance_steps(
     save_units,
     scratch,
 ):
-    """Advance batch item ``b`` over steps [k0, k1) in the arrays of :func:`step_scratch`.
+    """Advance batch item ``b`` over steps [k0, k1) in a scratch set (:func:`new_scratch`).
     Returns ``STATUS_RUNNING``, ``STATUS_FAULT`` (numerical fault, details in Z) or
     ``STATUS_STOPPED`` (task failure: the run of this item has ended).
 
@@ -1068,11 +1093,12 @@ def write_initial_sample(b, P, U, X, Z, ts, uo, save_units, target, ft):
 
 @jit_parallel
 def advance_batch(
-    k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
-):
-    """Advance every batch item in parallel (prange over the batch); the items' statuses."""
+    k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg, save_units,
+    status,
+):  # fmt: skip
+    """Advance every batch item in parallel (prange over the batch, a scratch set made for
+    each); the items' statuses, written into ``status``."""
     nb = P.shape[0]
-    status = np.zeros(nb, dtype=np.int8)
     for b in numba.prange(nb):
         status[b] = advance_steps(
             b, k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg,
@@ -1083,14 +1109,17 @@ def advance_batch(
 
 @jit
 def advance_serial(
-    k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg, save_units
-):
-    """Advance every batch item on the calling thread; the items' statuses."""
+    k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg, save_units,
+    status, scratch,
+):  # fmt: skip
+    """Advance every batch item on the calling thread, one after another in the caller's
+    scratch set (:func:`new_scratch`'s arrays); the items' statuses, written into
+    ``status``. It allocates nothing, so loading it from the cache imports none of
+    numba's array implementation (~30 ms of a command's start-up)."""
     nb = P.shape[0]
-    status = np.zeros(nb, dtype=np.int8)
     for b in range(nb):
         status[b] = advance_steps(
             b, k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg,
-            save_units, step_scratch(b, X),
+            save_units, load_scratch(b, X, scratch),
         )  # fmt: skip
     return status

@@ -442,12 +442,20 @@ class BatchSimulation:
                 uo[b, L.UO_FORCE, 0] = f0
         use_parallel = nb > 1 if parallel is None else parallel
         advance = K.advance_batch if use_parallel else K.advance_serial
+        status = np.zeros(nb, dtype=np.int8)  # written by the kernel
+        # the batch kernel makes a scratch set per item on its threads; the serial one
+        # steps the items one after another in this one, and so allocates nothing
+        kernel_args = (
+            (status,) if use_parallel else (status, tuple(np.empty(n) for _ in range(K.N_SCRATCH)))
+        )
         chunk = max(grid.stride, int(round(chunk_s / dt)) // grid.stride * grid.stride)
         # batch items go to threads one at a time, not in one static block per thread: a
         # thread slowed by the rest of the machine then does not hold up the others
         previous_chunksize = numba.set_parallel_chunksize(1) if use_parallel else None
         try:
-            self._advance(advance, grid, dt, chunk, P, G, U, X, Z, ts, uo, seg, tables, progress)
+            self._advance(
+                advance, kernel_args, grid, dt, chunk, P, G, U, X, Z, ts, uo, seg, tables, progress
+            )
         finally:
             if previous_chunksize is not None:
                 numba.set_parallel_chunksize(previous_chunksize)
@@ -479,6 +487,7 @@ class BatchSimulation:
     def _advance(
         self,
         advance: Any,
+        kernel_args: tuple[Any, ...],
         grid: Grid,
         dt: float,
         chunk: int,
@@ -493,8 +502,9 @@ class BatchSimulation:
         tables: list[UnitTable],
         progress: ProgressFn | None,
     ) -> None:
-        """Step the kernel over the grid in chunks; a numerical fault raises with the
-        partial trace."""
+        """Step the kernel over the grid in chunks (``kernel_args``: its arguments after
+        the arrays, see :func:`~nmrun.engine.kernel.advance_serial`); a numerical fault
+        raises with the partial trace."""
         drive = grid.drive  # [L.ND, n_steps]: the rows of DRIVE_SPACE
         k0 = 0
         while k0 < grid.n_steps:
@@ -517,6 +527,7 @@ class BatchSimulation:
                 uo,
                 seg,
                 self.save_units,
+                *kernel_args,
             )
             if (status == L.STATUS_FAULT).any():
                 b = int(np.flatnonzero(status == L.STATUS_FAULT)[0])

@@ -37,6 +37,7 @@ r = Simulation(load_params("old"), load_protocol("h1_step_5s")).run()
 print(json.dumps({
     "refreshes": len(refreshes),
     "registries_imported": "numba.np.arraymath" in sys.modules,
+    "array_module_imported": "numba.np.arrayobj" in sys.modules,
     "torque_Nm": r.series["torque_Nm"].tolist(),
     "pcr_mM": r.series["pcr_mM"].tolist(),
 }))
@@ -75,6 +76,9 @@ def test_a_fresh_process_runs_without_numba_refreshed_and_gets_the_same_results(
     quick = run_fresh(RUN, "quick")
     normal = run_fresh(RUN, "initialised")
     assert (quick["refreshes"], quick["registries_imported"]) == (0, False)
+    # the serial kernel allocates nothing, so its load rebuilds no environment of numba's
+    # array implementation (whose module would be imported for it, ~30 ms)
+    assert not quick["array_module_imported"]
     assert normal["refreshes"] > 0 and normal["registries_imported"]
     assert quick["torque_Nm"] == normal["torque_Nm"] and quick["pcr_mM"] == normal["pcr_mM"]
     assert max(quick["torque_Nm"]) > 10.0  # a real contraction (N m)

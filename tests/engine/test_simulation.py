@@ -98,11 +98,15 @@ def test_batch_equals_single_runs():
         load_params("young", ["motor_pool.peak_rate_Hz=50", "muscle.pennation_opt_deg=12"]),
     ]
     batch = BatchSimulation(sets, pr).run(parallel=True)
-    for p, rb in zip(sets, batch, strict=True):
+    # the serial kernel steps the items one after another in one scratch set
+    serial = BatchSimulation(sets, pr).run(parallel=False, chunk_s=0.5)
+    for p, rb, rr in zip(sets, batch, serial, strict=True):
         rs = Simulation(p, pr).run()
         for name in rs.series:
             np.testing.assert_array_equal(rb.series[name], rs.series[name], err_msg=name)
+            np.testing.assert_array_equal(rr.series[name], rs.series[name], err_msg=name)
         np.testing.assert_equal(rb.summary, rs.summary)  # NaN == NaN here
+        np.testing.assert_equal(rr.summary, rs.summary)
 
 
 def test_determinism():
@@ -158,3 +162,13 @@ def test_torque_frequency_rises_and_old_shifts_left():
     assert np.all(np.diff(yp) >= -1e-9) and np.all(np.diff(op) >= -1e-9)
     # left shift: at low frequencies Old reaches a larger fraction of its 50 Hz torque
     assert np.all((op / op[-1])[:5] > (yp / yp[-1])[:5])
+
+
+def test_a_scratch_set_is_what_the_serial_kernel_is_given():
+    """``Simulation`` makes the serial kernel's scratch set in Python: ``N_SCRATCH`` arrays,
+    as many as ``new_scratch`` makes for the batch kernel's threads."""
+    from nmrun.engine import kernel as K
+
+    scratch = K.new_scratch(3)
+    assert len(scratch) == K.N_SCRATCH
+    assert all(a.shape == (3,) and a.dtype == np.float64 for a in scratch)
