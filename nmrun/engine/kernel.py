@@ -691,6 +691,21 @@ def record_sample_pass(
 
 # ------------------------------------------------------------------ stepping
 @jit
+def _load_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v):
+    """Copy the per-unit state the steps hold in separate arrays (a scratch set,
+    :func:`new_scratch`) from X, as :func:`_store_unit_state` stores it back."""
+    for m in range(X.shape[2]):  # element by element: no temporary (no allocation)
+        fsee_v[m] = X[b, L.X_FSEE, m]
+        settled_v[m] = X[b, L.X_SETTLED, m]
+        rec_v[m] = X[b, L.X_RECRUITED, m]
+        cnt_v[m] = X[b, L.X_COUNTER, m]
+        fr_v[m] = X[b, L.X_FR, m]
+        act_v[m] = X[b, L.X_ACT, m]
+        gact_v[m] = X[b, L.X_GACT, m]
+        qsum_v[m] = X[b, L.X_QSUM, m]
+
+
+@jit
 def _store_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v):
     """Store the per-unit state the steps hold in separate arrays (a scratch set,
     :func:`new_scratch`) back into X."""
@@ -737,7 +752,8 @@ def new_scratch(n):
     """A scratch set for ``n`` units: the per-unit arrays :func:`advance_steps` works in,
     ``N_SCRATCH`` separate allocations (LLVM vectorises the passes only when the arrays
     they write are separate: as rows of one array, X, they run their scalar fallback,
-    3.5x slower in isolation). Made once per chunk, not per step."""
+    3.5x slower in isolation). Made once per chunk on a batch thread, once per run for the
+    serial kernel (by ``Simulation``): not per step."""
     return (
         np.empty(n),  # q
         np.empty(n),  # f_ac
@@ -745,7 +761,7 @@ def new_scratch(n):
         np.empty(n),
         np.empty(n),
         np.empty(n),
-        np.empty(n),  # persisted (load_scratch): SEE force, a settled unit keeps its force
+        np.empty(n),  # persisted (_load_unit_state): SEE force, a settled unit keeps it
         np.empty(n),  # settled
         np.empty(n),  # recruited
         np.empty(n),  # interpulse counter
@@ -755,30 +771,6 @@ def new_scratch(n):
         np.empty(n),  # pulse sum
         np.empty(n),  # interpulse intervals
     )
-
-
-@jit
-def load_scratch(b, X, scratch):
-    """Batch item ``b``'s persisted unit state, copied from X into ``scratch`` element by
-    element (no allocation); :func:`advance_steps` stores it back into X on every exit."""
-    (_q, _fac, _pi, _ph, _y, _lim, fsee_v, settled_v, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v,
-     _ipi) = scratch  # fmt: skip
-    for m in range(X.shape[2]):
-        fsee_v[m] = X[b, L.X_FSEE, m]
-        settled_v[m] = X[b, L.X_SETTLED, m]
-        rec_v[m] = X[b, L.X_RECRUITED, m]
-        cnt_v[m] = X[b, L.X_COUNTER, m]
-        fr_v[m] = X[b, L.X_FR, m]
-        act_v[m] = X[b, L.X_ACT, m]
-        gact_v[m] = X[b, L.X_GACT, m]
-        qsum_v[m] = X[b, L.X_QSUM, m]
-    return scratch
-
-
-@jit
-def step_scratch(b, X):
-    """A new scratch set holding batch item ``b``'s state (a thread of the batch kernel)."""
-    return load_scratch(b, X, new_scratch(X.shape[2]))
 
 
 @jit_no_refcounts
@@ -803,7 +795,8 @@ def advance_steps(
     save_units,
     scratch,
 ):
-    """Advance batch item ``b`` over steps [k0, k1) in a scratch set (:func:`new_scratch`).
+    """Advance batch item ``b`` over steps [k0, k1) in a scratch set (:func:`new_scratch`),
+    its persisted unit state copied in from X first and stored back on every exit.
     Returns ``STATUS_RUNNING``, ``STATUS_FAULT`` (numerical fault, details in Z) or
     ``STATUS_STOPPED`` (task failure: the run of this item has ended).
 
@@ -829,6 +822,7 @@ def advance_steps(
         qsum_v,
         ipi_v,
     ) = scratch
+    _load_unit_state(b, X, rec_v, cnt_v, fr_v, act_v, gact_v, qsum_v, fsee_v, settled_v)
     met_v = (met_pi_v, met_ph_v, met_y_v, met_lim_v)
     n = X.shape[2]
     g = G[b]
@@ -1102,7 +1096,7 @@ def advance_batch(
     for b in numba.prange(nb):
         status[b] = advance_steps(
             b, k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg,
-            save_units, step_scratch(b, X),
+            save_units, new_scratch(X.shape[2]),
         )  # fmt: skip
     return status
 
@@ -1120,6 +1114,6 @@ def advance_serial(
     for b in range(nb):
         status[b] = advance_steps(
             b, k0, k1, dt, mode_g, value_g, contr_g, drive_g, stride, P, G, U, X, Z, ts, uo, seg,
-            save_units, load_scratch(b, X, scratch),
+            save_units, scratch,
         )  # fmt: skip
     return status
