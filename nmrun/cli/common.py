@@ -332,6 +332,13 @@ def aligned(cells: Sequence[str], widths: Sequence[int], right: frozenset[int]) 
     )
 
 
+def echo_lines(title: str, header: Sequence[str], body: Sequence[str]) -> None:
+    """Print a plain table: its title and header lines bold (on a terminal), then its body."""
+    typer.echo(typer.style(title, bold=True))
+    typer.echo(typer.style("\n".join(header), bold=True))
+    typer.echo("\n".join(body))
+
+
 def console(*, markup: bool = True, piped_width: int | None = None) -> Any:
     """A rich console on stdout that prints text as given (no highlighting, no soft wrap).
 

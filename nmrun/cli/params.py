@@ -16,6 +16,7 @@ from nmrun.cli.common import (
     aligned,
     column_widths,
     console,
+    echo_lines,
     fail,
     jsonable,
     table,
@@ -167,9 +168,7 @@ def params_show(
         if r["path"] != "description"
     ]
     header, body = parameter_lines(heads, cells, terminal_width())
-    typer.echo(typer.style(f"parameter set {p.name} ({files}): {p.description}", bold=True))
-    typer.echo(typer.style("\n".join(header), bold=True))
-    typer.echo("\n".join(body))
+    echo_lines(f"parameter set {p.name} ({files}): {p.description}", header, body)
     if extra is not None:
         _print_derived(console(), p.name, extra)
 

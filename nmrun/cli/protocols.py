@@ -18,6 +18,7 @@ from nmrun.cli.common import (
     aligned,
     column_widths,
     console,
+    echo_lines,
     fail,
     table,
     terminal_width,
@@ -175,9 +176,7 @@ def protocols_list(as_json: JsonOpt = False) -> None:
         for r in rows
     ]
     header, body = listing_lines(heads, cells, terminal_width())
-    typer.echo(typer.style(f"shipped protocols ({data_dir('protocols')})", bold=True))
-    typer.echo(typer.style("\n".join(header), bold=True))
-    typer.echo("\n".join(body))
+    echo_lines(f"shipped protocols ({data_dir('protocols')})", header, body)
 
 
 @protocols_app.command("show")

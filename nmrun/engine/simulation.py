@@ -444,7 +444,8 @@ class BatchSimulation:
         advance = K.advance_batch if use_parallel else K.advance_serial
         status = np.zeros(nb, dtype=np.int8)  # written by the kernel
         # the batch kernel makes a scratch set per item on its threads; the serial one
-        # steps the items one after another in this one, and so allocates nothing
+        # steps the items one after another in this one, and so allocates nothing (made
+        # here, not by kernel.new_scratch: loading that would import numba's array module)
         kernel_args = (
             (status,) if use_parallel else (status, tuple(np.empty(n) for _ in range(K.N_SCRATCH)))
         )
