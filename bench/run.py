@@ -57,7 +57,29 @@ def machine() -> dict[str, object]:
             numba.config.CPU_FEATURES and "-prefer-256-bit" in numba.config.CPU_FEATURES
         ),
         "nmrun": __version__,
+        "commit": checkout_commit(),
     }
+
+
+def checkout_commit() -> str:
+    """The checkout's commit (``+dirty`` with uncommitted changes), or "" outside git:
+    which code a results file measured, for before/after comparisons."""
+    try:
+        rev = subprocess.run(
+            ["git", "-C", str(HERE.parent), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(HERE.parent), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ""
+    return rev + ("+dirty" if dirty else "")
 
 
 def child_env(extra: dict[str, str] | None = None) -> dict[str, str]:
@@ -226,12 +248,17 @@ def other(x: int = 1):
     pass
 app(["show", "young"])
 """
+# The libraries a whole-process `nmrun simulate` loads before nmrun's own work: numba as in
+# NUMBA_FLOOR, h5py and yaml, and the typer app above (typer, and pydantic for its
+# coercion). A lower bound on that row with this stack, whatever nmrun does.
+LIBRARIES_FLOOR = NUMBA_FLOOR + "import h5py, yaml\n" + TYPER_FLOOR
 
 
 def bench_memory() -> dict[str, float]:
     child(NUMBA_FLOOR + PRINT_HWM)  # bytecode written
     child(TYPER_FLOOR)
     typer_wall = min(child(TYPER_FLOOR)[0] for _ in range(3))
+    libraries_wall = min(child(LIBRARIES_FLOOR)[0] for _ in range(3))
     numba_wall, out = min(child(NUMBA_FLOOR + PRINT_HWM) for _ in range(3))
     numba_floor = int(out.split()[-1]) / 1024.0
     refreshed_wall, out = min(child(NUMBA_REFRESHED + PRINT_HWM) for _ in range(3))
@@ -270,6 +297,7 @@ def bench_memory() -> dict[str, float]:
         "numba_refreshed_wall_s": refreshed_wall,
         "numba_refreshed_rss_MB": refreshed_rss,
         "typer_app_wall_s": typer_wall,
+        "simulate_libraries_wall_s": libraries_wall,
     }
 
 
@@ -520,6 +548,11 @@ def print_table(r: dict) -> None:
         (
             "  floor: a two-command typer app (typer's own start-up, best of 3)",
             f"{mem['typer_app_wall_s']:.2f} s",
+            "",
+        ),
+        (
+            "  floor: simulate's libraries (numba as above, h5py, yaml, the typer app)",
+            f"{mem['simulate_libraries_wall_s']:.2f} s",
             "",
         ),
         ("peak RSS, nmrun --version (imports only)", f"{mem['cli_version_rss_MB']:.0f} MB", ""),
