@@ -64,19 +64,14 @@ def machine() -> dict[str, object]:
 def checkout_commit() -> str:
     """The checkout's commit (``+dirty`` with uncommitted changes), or "" outside git:
     which code a results file measured, for before/after comparisons."""
+
+    def git(*args: str) -> str:
+        cmd = ["git", "-C", str(HERE.parent), *args]
+        return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.strip()
+
     try:
-        rev = subprocess.run(
-            ["git", "-C", str(HERE.parent), "rev-parse", "--short", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "-C", str(HERE.parent), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
+        rev = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no")
     except (OSError, subprocess.CalledProcessError):
         return ""
     return rev + ("+dirty" if dirty else "")
