@@ -74,13 +74,10 @@ EXIT_STDOUT_CLOSED = 128 + getattr(signal, "SIGPIPE", 13)
 def one_line(message: object) -> str:
     """``message`` on one line: newlines as spaces, control characters (escape codes)
     written as ``\\xNN``, at most :data:`nmrun.limits.MAX_MESSAGE_CHARS` characters."""
-    from nmrun.limits import MAX_MESSAGE_CHARS
+    from nmrun.limits import MAX_MESSAGE_CHARS, clip
 
     text = " ".join(str(message).splitlines())
-    text = _CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", text)
-    if len(text) > MAX_MESSAGE_CHARS:
-        text = text[: MAX_MESSAGE_CHARS - 3] + "..."
-    return text
+    return clip(_CONTROL.sub(lambda m: f"\\x{ord(m.group()):02x}", text), MAX_MESSAGE_CHARS)
 
 
 def fail(message: str, code: int = 2) -> None:
